@@ -1,0 +1,24 @@
+"""Surface force laws shared by every solver (MODEL.md section 2).
+
+Pure, vectorized physics; no solver code lives here.
+"""
+
+from forces.vdw import (
+    VanDerWaals,
+    adhesion_parameter,
+    derjaguin_force,
+    dmt_pull_off,
+    jkr_pull_off,
+    tabor_parameter,
+    work_of_adhesion,
+)
+
+__all__ = [
+    "VanDerWaals",
+    "adhesion_parameter",
+    "derjaguin_force",
+    "dmt_pull_off",
+    "jkr_pull_off",
+    "tabor_parameter",
+    "work_of_adhesion",
+]

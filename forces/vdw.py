@@ -1,0 +1,141 @@
+r"""Finite-range van der Waals force law between two planar surfaces.
+
+Units are SI throughout: separations in m, pressures in Pa, energies per
+area in J/m^2, forces in N.
+
+Sign conventions (MODEL.md section 2):
+
+- the pressure ``p(h)`` is positive when **repulsive**;
+- ``W(h)`` is the interaction free energy per unit area, with
+  ``p = -dW/dh`` and ``W(z0) = -gamma``.
+
+.. math::
+
+    p(h) = \frac{A}{6\pi h^3}\Big[\Big(\frac{z_0}{h}\Big)^6 - 1\Big],\qquad
+    W(h) = \frac{A}{12\pi h^2}\Big[\frac{z_0^6}{4h^6} - 1\Big]
+
+References
+----------
+P. Attard, Langmuir 17, 4322 (2001), eq 8. doi:10.1021/la001753m
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "VanDerWaals",
+    "adhesion_parameter",
+    "derjaguin_force",
+    "dmt_pull_off",
+    "jkr_pull_off",
+    "tabor_parameter",
+    "work_of_adhesion",
+]
+
+
+def work_of_adhesion(hamaker: float, z0: float) -> float:
+    """Work of adhesion ``gamma = A / (16 pi z0^2)``, J/m^2 (positive).
+
+    Examples
+    --------
+    >>> round(work_of_adhesion(1e-20, 0.5e-9) * 1e3, 3)
+    0.796
+    """
+    return hamaker / (16.0 * math.pi * z0**2)
+
+
+def adhesion_parameter(radius: float, hamaker: float, z0: float, modulus: float) -> float:
+    """Attard-Parker adhesion parameter ``sigma = gamma sqrt(R/z0^3) / E``.
+
+    ``modulus`` is E of MODEL.md section 3 (``2/E = sum (1-nu_i^2)/E_i``,
+    i.e. twice the usual contact modulus E*), Pa; ``radius`` the effective
+    radius R, m.
+    """
+    return work_of_adhesion(hamaker, z0) * math.sqrt(radius / z0**3) / modulus
+
+
+def tabor_parameter(radius: float, hamaker: float, z0: float, modulus: float) -> float:
+    """Tabor parameter ``mu = (R gamma^2 / (E*^2 z0^3))^(1/3)`` with E* = E/2.
+
+    Equal to ``(2 sigma)^(2/3)`` with ``sigma`` the adhesion parameter.
+    """
+    gamma = work_of_adhesion(hamaker, z0)
+    contact_modulus = modulus / 2.0
+    return (radius * gamma**2 / (contact_modulus**2 * z0**3)) ** (1.0 / 3.0)
+
+
+def jkr_pull_off(radius: float, work: float) -> float:
+    """JKR pull-off force ``1.5 pi R gamma``, N (positive tension)."""
+    return 1.5 * math.pi * radius * work
+
+
+def dmt_pull_off(radius: float, work: float) -> float:
+    """DMT pull-off force ``2 pi R gamma``, N (positive tension)."""
+    return 2.0 * math.pi * radius * work
+
+
+def derjaguin_force(h: ArrayLike, radius: float, hamaker: float, z0: float) -> NDArray:
+    """Rigid-sphere (Derjaguin) force ``2 pi R W(h)``, N (positive = repulsive)."""
+    return 2.0 * math.pi * radius * VanDerWaals(hamaker, z0).energy(h)
+
+
+@dataclass(frozen=True)
+class VanDerWaals:
+    """The planar van der Waals law of eq 8 with a hard-core repulsion.
+
+    Parameters
+    ----------
+    hamaker
+        Hamaker constant A, J (> 0).
+    z0
+        Equilibrium separation of planar solids under zero load, m (> 0).
+    """
+
+    hamaker: float  #: J
+    z0: float  #: m
+
+    @property
+    def work_of_adhesion(self) -> float:
+        """``gamma = A / (16 pi z0^2)``, J/m^2."""
+        return work_of_adhesion(self.hamaker, self.z0)
+
+    @property
+    def pressure_unit(self) -> float:
+        """``A / (6 pi z0^3)``, Pa: the natural pressure scale of the law."""
+        return self.hamaker / (6.0 * math.pi * self.z0**3)
+
+    @property
+    def max_tension(self) -> float:
+        """Largest attractive pressure ``-min p``, Pa, at ``h = 3^(1/6) z0``."""
+        return float(-self.pressure(3.0 ** (1.0 / 6.0) * self.z0))
+
+    def pressure(self, h: ArrayLike) -> NDArray:
+        """Pressure ``p(h)``, Pa, positive = repulsive; ``h`` in m (> 0)."""
+        h = np.asarray(h, dtype=float)
+        x = self.z0 / h
+        return self.hamaker / (6.0 * math.pi * h**3) * (x**6 - 1.0)
+
+    def traction(self, gap: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Return ``(p, dp/dh)`` at separation ``gap`` (m): Pa and Pa/m.
+
+        ``p`` is positive when repulsive. ``dp/dh`` is negative in the
+        hard-core region (``h < z0 * 3^(1/6)``) where the repulsion stiffens.
+        """
+        h = np.asarray(gap, dtype=float)
+        x6 = (self.z0 / h) ** 6
+        c = self.hamaker / (6.0 * math.pi)
+        inv_h3 = 1.0 / h**3
+        p = c * inv_h3 * (x6 - 1.0)
+        dp = c * inv_h3 / h * (3.0 - 9.0 * x6)
+        return p, dp
+
+    def energy(self, h: ArrayLike) -> NDArray:
+        """Interaction free energy per area ``W(h)``, J/m^2; ``W(z0) = -gamma``."""
+        h = np.asarray(h, dtype=float)
+        x6 = (self.z0 / h) ** 6
+        return self.hamaker / (12.0 * math.pi * h**2) * (x6 / 4.0 - 1.0)

@@ -1,0 +1,518 @@
+"""The case: one validated problem statement that every solver takes.
+
+All fields are SI. The modulus convention is written once, here:
+
+    E is defined by ``2/E = (1-nu_1^2)/E_1 + (1-nu_2^2)/E_2`` (MODEL.md
+    section 3), i.e. E = 2 E* with E* the usual contact modulus. Every
+    modulus in :class:`Material` is such an E.
+
+The viscoelastic material is given by its creep compliance (MODEL.md
+section 4) as a generalized Kelvin-Voigt series::
+
+    C(t) = 1/E(t) = 1/E_0 + sum_k (1/E_k) (1 - exp(-t/tau_k)),
+    1/E_inf = 1/E_0 + sum_k 1/E_k
+
+The standard linear solid (``E_inf, E_0, tau``) is the one-term case with
+``1/E_1 = 1/E_inf - 1/E_0``.
+
+A case is read from TOML (see INTERFACE.md); unknown sections or keys are
+errors with the closest valid name suggested.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from forces import VanDerWaals
+from vecontact.drive import Drive
+from vecontact.errors import CaseError
+
+__all__ = [
+    "Case",
+    "CreepTerm",
+    "DEFAULT_CASE_TOML",
+    "FemSettings",
+    "Geometry",
+    "Material",
+    "Numerics",
+    "default_case",
+    "load_case",
+]
+
+DEFAULT_CASE_TOML = """\
+# MODEL.md section 8, case 3: a loading-unloading loop at 1 um/s
+[geometry]
+radius = 10e-6
+
+[forces]
+hamaker = 1e-19
+z0 = 0.5e-9
+
+[material]
+E_inf = 1e9
+E_0 = 1e10
+tau = 1e-3
+
+[drive]
+kind = "triangle"
+start = 10e-9
+turn = -10e-9
+speed = 1e-6
+"""
+
+
+# -- field checks -------------------------------------------------------------
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise CaseError(name, f"must be a number, got {value!r}")
+    value = float(value)
+    if math.isnan(value):
+        raise CaseError(name, "must be a number, got NaN")
+    return value
+
+
+def _positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
+    value = _number(name, value)
+    if math.isinf(value) and not allow_inf:
+        raise CaseError(name, f"must be finite and > 0, got {value}")
+    if not value > 0:
+        raise CaseError(name, f"must be > 0, got {value:g}")
+    return value
+
+
+def _optional_positive(name: str, value: Any) -> float | None:
+    return None if value is None else _positive(name, value)
+
+
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        hint = difflib.get_close_matches(str(value), choices, n=1)
+        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+        raise CaseError(name, f"must be one of {', '.join(map(repr, choices))}; got {value!r}{extra}")
+    return value
+
+
+# -- sections -----------------------------------------------------------------
+@dataclass(frozen=True)
+class Geometry:
+    """Effective radius ``R = (1/R1 + 1/R2)^-1`` of the two bodies.
+
+    Parameters
+    ----------
+    radius
+        Effective radius R, m (> 0).
+    radius_1, radius_2
+        The two radii, m, when given that way (``inf`` = flat); kept so
+        that the FEM can build the body.
+    """
+
+    radius: float  #: m
+    radius_1: float | None = None  #: m
+    radius_2: float | None = None  #: m
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _positive("geometry.radius", self.radius))
+        for key in ("radius_1", "radius_2"):
+            v = getattr(self, key)
+            if v is not None:
+                object.__setattr__(self, key, _positive(f"geometry.{key}", v, allow_inf=True))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Geometry:
+        _check_keys("geometry", d, ("radius", "radius_1", "radius_2"))
+        if "radius" in d:
+            if "radius_1" in d or "radius_2" in d:
+                raise CaseError("geometry", "give either radius or radius_1 and radius_2, not both")
+            return cls(radius=d["radius"])
+        if "radius_1" not in d or "radius_2" not in d:
+            raise CaseError("geometry.radius", "is required (or both radius_1 and radius_2)")
+        r1 = _positive("geometry.radius_1", d["radius_1"], allow_inf=True)
+        r2 = _positive("geometry.radius_2", d["radius_2"], allow_inf=True)
+        if math.isinf(r1) and math.isinf(r2):
+            raise CaseError("geometry", "radius_1 and radius_2 cannot both be inf (two flats)")
+        return cls(radius=1.0 / (1.0 / r1 + 1.0 / r2), radius_1=r1, radius_2=r2)
+
+    def to_dict(self) -> dict:
+        if self.radius_1 is not None:
+            return {"radius_1": self.radius_1, "radius_2": self.radius_2}
+        return {"radius": self.radius}
+
+
+@dataclass(frozen=True)
+class CreepTerm:
+    """One Kelvin-Voigt term ``(1/modulus) (1 - exp(-t/tau))`` of C(t)."""
+
+    modulus: float  #: Pa
+    tau: float  #: s, retardation (creep) time
+
+
+@dataclass(frozen=True)
+class Material:
+    """Creep compliance ``1/E(t)`` (module docstring), moduli in Pa.
+
+    Parameters
+    ----------
+    E_0
+        Instantaneous modulus, Pa (> 0).
+    terms
+        Kelvin-Voigt terms; empty for an elastic body.
+    """
+
+    E_0: float  #: Pa
+    terms: tuple[CreepTerm, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "E_0", _positive("material.E_0", self.E_0))
+        for i, term in enumerate(self.terms):
+            _positive(f"material.terms[{i}].E", term.modulus)
+            _positive(f"material.terms[{i}].tau", term.tau)
+
+    @classmethod
+    def elastic(cls, modulus: float) -> Material:
+        return cls(E_0=_positive("material.E", modulus))
+
+    @classmethod
+    def standard_linear_solid(cls, E_inf: float, E_0: float, tau: float) -> Material:
+        E_inf = _positive("material.E_inf", E_inf)
+        E_0 = _positive("material.E_0", E_0)
+        tau = _positive("material.tau", tau)
+        if not E_0 > E_inf:
+            raise CaseError(
+                "material.E_0",
+                f"must be > material.E_inf ({E_inf:g} Pa) for a viscoelastic solid; got "
+                f"{E_0:g} Pa (use a single key E = ... for an elastic body)",
+            )
+        return cls(E_0=E_0, terms=(CreepTerm(1.0 / (1.0 / E_inf - 1.0 / E_0), tau),))
+
+    @property
+    def is_elastic(self) -> bool:
+        return not self.terms
+
+    @property
+    def E_inf(self) -> float:
+        """Long-time (relaxed) modulus, Pa."""
+        return 1.0 / (1.0 / self.E_0 + sum(1.0 / t.modulus for t in self.terms))
+
+    @property
+    def taus(self) -> np.ndarray:
+        return np.array([t.tau for t in self.terms])
+
+    @property
+    def creep_amplitudes(self) -> np.ndarray:
+        """Compliance amplitudes ``1/E_k``, 1/Pa."""
+        return np.array([1.0 / t.modulus for t in self.terms])
+
+    def compliance(self, t: float | np.ndarray) -> np.ndarray:
+        """Creep compliance ``C(t) = 1/E(t)``, 1/Pa, for t >= 0 (s)."""
+        t = np.asarray(t, dtype=float)
+        c = np.full_like(t, 1.0 / self.E_0)
+        for term in self.terms:
+            c = c + (1.0 - np.exp(-t / term.tau)) / term.modulus
+        return c
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Material:
+        _check_keys("material", d, ("E", "E_inf", "E_0", "tau", "terms"))
+        if "E" in d:
+            extra = sorted(set(d) - {"E"})
+            if extra:
+                raise CaseError("material", f"an elastic body takes only E; remove {extra}")
+            return cls.elastic(d["E"])
+        if "terms" in d:
+            if "E_inf" in d or "tau" in d:
+                raise CaseError(
+                    "material.terms",
+                    "with terms give E_0 and the terms only; E_inf follows from "
+                    "1/E_inf = 1/E_0 + sum 1/E_k",
+                )
+            if "E_0" not in d:
+                raise CaseError("material.E_0", "is required with terms")
+            raw = d["terms"]
+            if not isinstance(raw, list) or not raw:
+                raise CaseError("material.terms", "must be a non-empty list of {E = ..., tau = ...}")
+            terms = []
+            for i, t in enumerate(raw):
+                if not isinstance(t, dict):
+                    raise CaseError(f"material.terms[{i}]", "must be a table {E = ..., tau = ...}")
+                _check_keys(f"material.terms[{i}]", t, ("E", "tau"))
+                for key in ("E", "tau"):
+                    if key not in t:
+                        raise CaseError(f"material.terms[{i}].{key}", "is required")
+                terms.append(
+                    CreepTerm(
+                        _positive(f"material.terms[{i}].E", t["E"]),
+                        _positive(f"material.terms[{i}].tau", t["tau"]),
+                    )
+                )
+            return cls(E_0=d["E_0"], terms=tuple(terms))
+        for key in ("E_inf", "E_0", "tau"):
+            if key not in d:
+                raise CaseError(
+                    f"material.{key}",
+                    "is required (give E_inf, E_0, tau; or E for an elastic body; or E_0 "
+                    "and terms)",
+                )
+        return cls.standard_linear_solid(d["E_inf"], d["E_0"], d["tau"])
+
+    def to_dict(self) -> dict:
+        if self.is_elastic:
+            return {"E": self.E_0}
+        if len(self.terms) == 1:
+            # 15 digits undo the round-off of 1/(1/E_0 + 1/E_1) for a round-trip
+            return {"E_inf": float(f"{self.E_inf:.15g}"), "E_0": self.E_0, "tau": self.terms[0].tau}
+        return {"E_0": self.E_0, "terms": [{"E": t.modulus, "tau": t.tau} for t in self.terms]}
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical settings of the half-space solver (SI). See README.
+
+    ``None`` means "chosen automatically from the case".
+    """
+
+    method: str = "newton"  # newton (default) | picard | cda
+    grid: str = "graded"  # graded | uniform
+    dr: float | None = None  #: m, finest radial spacing
+    n_points: int | None = None  # uniform grid: number of nodes
+    r_fine: float | None = None  #: m, extent of the fine zone (graded)
+    r_max: float | None = None  #: m, grid extent
+    growth: float = 1.1  # graded grid: spacing ratio beyond r_fine
+    step_tol: float = 2e-12  #: m, local error tolerance of adaptive steps
+    max_drive_step: float = 0.5e-9  #: m
+    drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
+    newton_tol: float = 1e-10  # relative to z0
+    max_iterations: int = 60
+    picard_mixing: float = 0.1  # largest Picard mixing parameter
+    picard_min_iterations: int = 20
+    picard_max_iterations: int = 3000
+    profile_spacing: float = 2e-9  #: m of h0 between saved profiles
+    trace_unstable: bool = False  # static drive: also report unstable branch
+
+    METHODS = ("newton", "picard", "cda")
+
+    def __post_init__(self) -> None:
+        _choice("numerics.method", self.method, self.METHODS)
+        _choice("numerics.grid", self.grid, ("graded", "uniform"))
+        for key in ("dr", "r_fine", "r_max", "drive_step"):
+            v = getattr(self, key)
+            if v is not None:
+                object.__setattr__(self, key, _positive(f"numerics.{key}", v))
+        for key in ("step_tol", "max_drive_step", "newton_tol", "profile_spacing"):
+            object.__setattr__(self, key, _positive(f"numerics.{key}", getattr(self, key)))
+        if self.n_points is not None and (
+            not isinstance(self.n_points, int) or isinstance(self.n_points, bool)
+            or not 10 <= self.n_points <= 20000
+        ):
+            raise CaseError("numerics.n_points", f"must be an integer in [10, 20000]; got {self.n_points!r}")
+        for key, lo in (("max_iterations", 1), ("picard_min_iterations", 1),
+                        ("picard_max_iterations", 1)):
+            v = getattr(self, key)
+            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+                raise CaseError(f"numerics.{key}", f"must be an integer >= {lo}; got {v!r}")
+        g = _number("numerics.growth", self.growth)
+        if not 1.0 <= g <= 2.0:
+            raise CaseError("numerics.growth", f"must be in [1, 2]; got {g:g}")
+        m = _number("numerics.picard_mixing", self.picard_mixing)
+        if not 0 < m <= 1:
+            raise CaseError("numerics.picard_mixing", f"must be in (0, 1]; got {m:g}")
+        if self.r_fine is not None and self.r_max is not None and self.r_fine > self.r_max:
+            raise CaseError("numerics.r_fine", "must not exceed numerics.r_max")
+        if not isinstance(self.trace_unstable, bool):
+            raise CaseError("numerics.trace_unstable", "must be true or false")
+
+
+@dataclass(frozen=True)
+class FemSettings:
+    """Settings of the finite-element model (``[fem]``), SI. See README."""
+
+    poisson: float = 0.3
+    counterface: str = "flat"  # flat (rigid) | sphere (identical sphere, mirror symmetry)
+    relaxation: str = "proportional"  # proportional | shear
+    holder: str = "equator"  # where the rigid holder grips the sphere
+    pole_element_size: float = 1e-9  #: m
+    max_element_size: float | None = None  #: m, default R_s / 20
+    sphere_radius: float | None = None  #: m, default from the geometry
+
+    def __post_init__(self) -> None:
+        nu = _number("fem.poisson", self.poisson)
+        if not 0.0 <= nu < 0.5:
+            raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
+        _choice("fem.counterface", self.counterface, ("flat", "sphere"))
+        _choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
+        _choice("fem.holder", self.holder, ("equator", "cap"))
+        _positive("fem.pole_element_size", self.pole_element_size)
+        _optional_positive("fem.max_element_size", self.max_element_size)
+        _optional_positive("fem.sphere_radius", self.sphere_radius)
+
+
+def _check_keys(section: str, d: Any, allowed: tuple[str, ...]) -> None:
+    if not isinstance(d, dict):
+        raise CaseError(section, f"must be a table, got {type(d).__name__}")
+    for key in d:
+        if key not in allowed:
+            hint = difflib.get_close_matches(key, allowed, n=1)
+            extra = f"; did you mean {hint[0]!r}?" if hint else f"; allowed: {', '.join(allowed)}"
+            raise CaseError(f"{section}.{key}", f"unknown key{extra}")
+
+
+def _dataclass_from_dict(cls, section: str, d: dict):
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    _check_keys(section, d, names)
+    return cls(**d)
+
+
+SECTIONS = ("geometry", "forces", "material", "drive", "numerics", "fem")
+
+
+# -- the case -----------------------------------------------------------------
+@dataclass(frozen=True)
+class Case:
+    """A complete, validated problem statement (SI units).
+
+    Build it with :func:`load_case`, :meth:`from_dict` or
+    :func:`default_case`; derive variants with :meth:`with_overrides`.
+    """
+
+    geometry: Geometry
+    forces: VanDerWaals
+    material: Material
+    drive: Drive
+    numerics: Numerics = field(default_factory=Numerics)
+    fem: FemSettings = field(default_factory=FemSettings)
+
+    def __post_init__(self) -> None:
+        _positive("forces.hamaker", self.forces.hamaker)
+        _positive("forces.z0", self.forces.z0)
+
+    # -- derived quantities (never stored twice) ---------------------------
+    @property
+    def radius(self) -> float:
+        return self.geometry.radius
+
+    @property
+    def work_of_adhesion(self) -> float:
+        return self.forces.work_of_adhesion
+
+    # -- (de)serialization --------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: dict) -> Case:
+        _check_keys("case", d, SECTIONS)
+        for name in ("geometry", "forces", "material", "drive"):
+            if name not in d:
+                raise CaseError(name, "section is required")
+        forces_d = d["forces"]
+        _check_keys("forces", forces_d, ("hamaker", "z0"))
+        for key in ("hamaker", "z0"):
+            if key not in forces_d:
+                raise CaseError(f"forces.{key}", "is required")
+        drive_d = dict(d["drive"])
+        _check_keys("drive", drive_d, ("kind", "start", "turn", "speed", "points"))
+        return cls(
+            geometry=Geometry.from_dict(d["geometry"]),
+            forces=VanDerWaals(
+                _positive("forces.hamaker", forces_d["hamaker"]),
+                _positive("forces.z0", forces_d["z0"]),
+            ),
+            material=Material.from_dict(d["material"]),
+            drive=Drive(**drive_d),
+            numerics=_dataclass_from_dict(Numerics, "numerics", d.get("numerics", {})),
+            fem=_dataclass_from_dict(FemSettings, "fem", d.get("fem", {})),
+        )
+
+    def to_dict(self) -> dict:
+        """Nested dict of the full resolved case (TOML/JSON-able)."""
+        numerics = {k: v for k, v in dataclasses.asdict(self.numerics).items() if v is not None}
+        fem = {k: v for k, v in dataclasses.asdict(self.fem).items() if v is not None}
+        return {
+            "geometry": self.geometry.to_dict(),
+            "forces": {"hamaker": self.forces.hamaker, "z0": self.forces.z0},
+            "material": self.material.to_dict(),
+            "drive": self.drive.to_dict(),
+            "numerics": numerics,
+            "fem": fem,
+        }
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Case:
+        """New case with dotted-key overrides, e.g. ``{"drive.speed": 2e-6}``.
+
+        A section may also be replaced whole: ``{"material": {"E": 1e9}}``.
+        """
+        d = self.to_dict()
+        for key, value in overrides.items():
+            parts = key.split(".")
+            if parts[0] not in SECTIONS:
+                hint = difflib.get_close_matches(parts[0], SECTIONS, n=1)
+                raise CaseError(key, "unknown section" + (f"; did you mean {hint[0]!r}?" if hint else ""))
+            if len(parts) == 1:
+                d[parts[0]] = value
+                continue
+            if len(parts) != 2:
+                raise CaseError(key, "override keys look like section.key")
+            section, name = parts
+            if section == "material" and name in ("E", "E_inf", "E_0", "tau", "terms"):
+                d["material"] = _override_material(d["material"], name, value)
+            elif section == "geometry" and name in ("radius", "radius_1", "radius_2"):
+                if name == "radius":
+                    d["geometry"] = {"radius": value}
+                else:
+                    d["geometry"].pop("radius", None)
+                    d["geometry"][name] = value
+            else:
+                d[section][name] = value
+        return Case.from_dict(d)
+
+    def fingerprint(self) -> str:
+        """Stable hash of the resolved case (for caching and sweeps)."""
+        import hashlib
+        import json
+
+        text = json.dumps(self.to_dict(), sort_keys=True, default=float)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _override_material(current: dict, name: str, value: Any) -> dict:
+    """Apply one material override, switching the form where needed."""
+    if name == "E":
+        return {"E": value}
+    if name == "terms":
+        out = {"E_0": current.get("E_0", current.get("E")), "terms": value}
+        return out
+    out = dict(current)
+    if "E" in out:  # elastic -> SLS needs all three keys; start from E as E_inf
+        out = {"E_inf": out["E"], "E_0": None, "tau": None}
+    out[name] = value
+    missing = [k for k in ("E_inf", "E_0", "tau") if out.get(k) is None]
+    if "terms" not in out and missing:
+        raise CaseError(f"material.{missing[0]}", "is required when switching to a viscoelastic body")
+    return out
+
+
+def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Case:
+    """Read and validate a case from a TOML file (``None``: the default case)."""
+    if source is None:
+        d = tomllib.loads(DEFAULT_CASE_TOML)
+    else:
+        path = Path(source)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise CaseError("", f"cannot read case file {path}: {exc.strerror}") from None
+        try:
+            d = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise CaseError("", f"{path} is not valid TOML: {exc}") from None
+    case = Case.from_dict(d)
+    return case.with_overrides(overrides) if overrides else case
+
+
+def default_case() -> Case:
+    """The embedded default: MODEL.md section 8 case 3 at 1 um/s."""
+    return load_case(None)

@@ -1,0 +1,147 @@
+"""The ``vecontact`` command line (INTERFACE.md).
+
+Exit status: 0 success; 2 bad case or argument (one message, no
+traceback); 1 solver failure (what, where in the drive, why).
+
+Subcommands live in the module that owns them; each such module exposes
+``register(subparsers)`` and is listed in :data:`COMMAND_MODULES`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import logging
+import sys
+import time
+import tomllib
+from collections.abc import Sequence
+from typing import Any
+
+from vecontact import __version__
+from vecontact.case import DEFAULT_CASE_TOML, Case, load_case
+from vecontact.errors import CaseError, SolverError
+
+__all__ = ["add_case_arguments", "case_from_args", "main", "progress_for", "parse_assignment"]
+
+#: modules that add subcommands (skipped when the package is absent)
+COMMAND_MODULES = (
+    "halfspace.cli",
+    "fem.cli",
+    "meshes.cli",
+    "compare.cli",
+    "compare.sweep.cli",
+)
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse ``section.key=value`` (value in TOML syntax, else a string)."""
+    if "=" not in text:
+        raise CaseError("--set", f"expects section.key=value, got {text!r}")
+    key, raw = text.split("=", 1)
+    key, raw = key.strip(), raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def add_case_arguments(parser: argparse.ArgumentParser, *, out_default: str = "vecontact-out"):
+    """Arguments every case-driven subcommand takes."""
+    parser.add_argument("case", nargs="?", help="case file (TOML); default: embedded case")
+    parser.add_argument("--out", default=out_default, help="output folder (default: %(default)s)")
+    parser.add_argument("--speed", type=float, help="drive speed override, m/s")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+        help="override any case entry, e.g. --set material.E_0=2e10 (repeatable)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    parser.add_argument("--no-plots", action="store_true", help="skip PNG plots")
+
+
+def case_from_args(args: argparse.Namespace, extra: dict[str, Any] | None = None) -> Case:
+    overrides: dict[str, Any] = dict(parse_assignment(s) for s in args.set)
+    if args.speed is not None:
+        overrides["drive.speed"] = args.speed
+    overrides.update(extra or {})
+    return load_case(args.case, overrides)
+
+
+def progress_for(args: argparse.Namespace, desc: str):
+    """A progress callback (fraction in [0, 1]) and a closer; silent if quiet."""
+    if getattr(args, "quiet", False):
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc=desc, delay=1.0, file=sys.stderr, leave=False,
+               bar_format="{l_bar}{bar}| {elapsed}<{remaining}")
+
+    def update(fraction: float) -> None:
+        target = int(1000 * min(max(fraction, 0.0), 1.0))
+        if target > bar.n:
+            bar.update(target - bar.n)
+
+    return update, bar.close
+
+
+def _cmd_case(args: argparse.Namespace) -> int:
+    if args.case is None and not args.set and args.speed is None:
+        sys.stdout.write(DEFAULT_CASE_TOML)
+        return 0
+    import json
+
+    print(json.dumps(case_from_args(args).to_dict(), indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vecontact",
+        description="Viscoelastic adhesive contact with finite-range van der Waals forces.",
+    )
+    parser.add_argument("--version", action="version", version=f"vecontact {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log solver details")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    p = sub.add_parser("case", help="print the default case (or the resolved case) ")
+    p.add_argument("case", nargs="?")
+    p.add_argument("--speed", type=float)
+    p.add_argument("--set", action="append", default=[])
+    p.set_defaults(func=_cmd_case)
+    for name in COMMAND_MODULES:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except ModuleNotFoundError:
+            found = False
+        if found:
+            importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    start = time.perf_counter()
+    try:
+        return int(args.func(args) or 0)
+    except CaseError as exc:
+        print(f"vecontact: error: {exc}", file=sys.stderr)
+        return 2
+    except SolverError as exc:
+        print(f"vecontact: solver failed: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("vecontact: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        logging.getLogger(__name__).info("done in %.2f s", time.perf_counter() - start)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,46 @@
+"""Exceptions with a meaning for the user (mapped to exit codes by the CLI)."""
+
+from __future__ import annotations
+
+__all__ = ["CaseError", "SolverError"]
+
+
+class CaseError(ValueError):
+    """An invalid case value or key (exit status 2).
+
+    Parameters
+    ----------
+    field
+        Dotted name of the offending entry, e.g. ``"material.E_0"``.
+    message
+        What is wrong and the allowed range.
+    """
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        self.message = message
+        super().__init__(f"{field}: {message}" if field else message)
+
+
+class SolverError(RuntimeError):
+    """A solver that could not produce a trustworthy answer (exit status 1).
+
+    Parameters
+    ----------
+    message
+        Why it failed.
+    t, h0
+        Where in the drive it failed: time (s) and nominal separation (m).
+    """
+
+    def __init__(self, message: str, *, t: float | None = None, h0: float | None = None):
+        self.reason = message
+        self.t = t
+        self.h0 = h0
+        where = []
+        if t is not None:
+            where.append(f"t = {t:.6g} s")
+        if h0 is not None:
+            where.append(f"h0 = {h0 * 1e9:.6g} nm")
+        text = message if not where else f"{message} (at {', '.join(where)})"
+        super().__init__(text)

@@ -1,0 +1,173 @@
+"""Output folder of INTERFACE.md: written completely or not at all.
+
+Files: ``summary.json`` (full case, solver, settings, version, metrics),
+``trajectory.csv`` (one row per accepted step), ``profiles.npz`` (named
+arrays with a ``units`` entry), PNG plots. Everything goes to a hidden
+staging folder first and is moved into place only when all files exist,
+so an interrupted run leaves either the old outputs or the new ones.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vecontact import __version__
+from vecontact.case import Case
+from vecontact.observables import summary
+from vecontact.result import TRAJECTORY_FIELDS, Jump, Profiles, Result
+
+__all__ = ["load_result", "summary_dict", "write_outputs", "write_atomic_text"]
+
+PROFILE_UNITS = {
+    "r": "m",
+    "t": "s",
+    "h0": "m",
+    "branch": "approach|retract",
+    "gap": "m",
+    "deformation": "m (positive toward the other body)",
+    "pressure": "Pa (positive repulsive)",
+}
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return _jsonable(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def summary_dict(result: Result) -> dict[str, Any]:
+    """Everything ``summary.json`` holds, as a JSON-able dict."""
+    diag = {
+        k: v for k, v in result.diagnostics.items() if not isinstance(v, np.ndarray)
+    }
+    return _jsonable(
+        {
+            "vecontact_version": __version__,
+            "solver": result.solver,
+            "method": result.method,
+            "settings": result.settings,
+            "case": result.case.to_dict(),
+            **summary(result),
+            "diagnostics": diag,
+        }
+    )
+
+
+def write_atomic_text(path: Path, text: str) -> None:
+    """Write a text file via a temporary file and an atomic rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_trajectory(result: Result, path: Path) -> None:
+    diag_cols = [
+        k for k, v in result.diagnostics.items()
+        if isinstance(v, np.ndarray) and v.shape == (len(result),)
+    ]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([col for _, col in TRAJECTORY_FIELDS] + ["branch"] + diag_cols)
+        cols = [getattr(result, name) for name, _ in TRAJECTORY_FIELDS]
+        diag = [result.diagnostics[k] for k in diag_cols]
+        for i in range(len(result)):
+            w.writerow(
+                [f"{c[i]:.12g}" for c in cols] + [result.branch[i]] + [f"{d[i]:.6g}" for d in diag]
+            )
+
+
+def _write_profiles(profiles: Profiles, path: Path) -> None:
+    np.savez_compressed(
+        path,
+        r=profiles.r,
+        t=profiles.t,
+        h0=profiles.h0,
+        branch=profiles.branch.astype(str),
+        gap=profiles.gap,
+        deformation=profiles.deformation,
+        pressure=profiles.pressure,
+        units=np.array(json.dumps(PROFILE_UNITS)),
+    )
+
+
+def write_outputs(result: Result, out_dir: str | Path, *, plots: bool = True) -> Path:
+    """Write the output folder for ``result``; return its path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    try:
+        (stage / "summary.json").write_text(json.dumps(summary_dict(result), indent=2) + "\n")
+        _write_trajectory(result, stage / "trajectory.csv")
+        if result.profiles is not None and len(result.profiles):
+            _write_profiles(result.profiles, stage / "profiles.npz")
+        if result.unstable is not None:
+            np.savez_compressed(stage / "unstable_branch.npz", **result.unstable)
+        if plots:
+            from vecontact.plots import plot_result
+
+            plot_result(result, stage)
+        for item in stage.iterdir():
+            os.replace(item, out / item.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return out
+
+
+def load_result(out_dir: str | Path) -> Result:
+    """Read an output folder written by :func:`write_outputs`."""
+    out = Path(out_dir)
+    meta = json.loads((out / "summary.json").read_text())
+    with open(out / "trajectory.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    cols = {name: np.array([float(r[col]) for r in rows]) for name, col in TRAJECTORY_FIELDS}
+    profiles = None
+    if (out / "profiles.npz").exists():
+        with np.load(out / "profiles.npz") as z:
+            profiles = Profiles(
+                **{k: z[k] for k in ("r", "t", "h0", "gap", "deformation", "pressure")},
+                branch=z["branch"].astype(str),
+            )
+    jumps = tuple(
+        Jump(
+            kind=j["kind"], t=j["t_s"], h0=j["h0_m"], h0_end=j["h0_end_m"],
+            force_before=j["force_before_N"], force_after=j["force_after_N"],
+            h_center_before=j["h_center_before_m"], h_center_after=j["h_center_after_m"],
+        )
+        for j in meta.get("jumps", [])
+    )
+    return Result(
+        case=Case.from_dict(meta["case"]),
+        solver=meta["solver"],
+        method=meta["method"],
+        branch=np.array([r["branch"] for r in rows]),
+        profiles=profiles,
+        jumps=jumps,
+        diagnostics=meta.get("diagnostics", {}),
+        settings=meta.get("settings", {}),
+        wall_time=meta.get("wall_time_s", 0.0),
+        **cols,
+    )

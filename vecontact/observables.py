@@ -1,0 +1,135 @@
+"""Observables of MODEL.md section 5, computed the same way for every solver.
+
+Forces in N (positive = repulsive), lengths in m, energies in J.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from forces import jkr_pull_off
+from vecontact.drive import RETRACT
+from vecontact.result import Jump, Result
+
+__all__ = [
+    "CONTACT_GAP_FACTOR",
+    "contact_radius",
+    "detect_jumps",
+    "dissipated_energy",
+    "pull_off_force",
+    "summary",
+]
+
+#: contact radius: the largest r with h(r) < CONTACT_GAP_FACTOR * z0
+CONTACT_GAP_FACTOR = 1.1
+#: a step is part of a jump when |d h_center| > JUMP_SLOPE |d h0| ...
+JUMP_SLOPE = 5.0
+#: ... and the whole transition moves h_center by more than this many z0
+JUMP_MIN_SIZE = 1.0
+
+
+def contact_radius(r: np.ndarray, gap: np.ndarray, z0: float) -> np.ndarray:
+    """Largest r with ``gap < 1.1 z0`` (0 where none), linearly interpolated.
+
+    ``gap`` has shape (..., n_r) over the increasing radii ``r`` (m). The
+    crossing between the last node inside and the next node outside is
+    interpolated linearly, so the contact radius varies continuously.
+    """
+    gap = np.atleast_2d(gap)
+    level = CONTACT_GAP_FACTOR * z0
+    inside = gap < level
+    n = gap.shape[-1]
+    # index of the last node inside (-1 if none)
+    last = np.where(inside.any(axis=-1), n - 1 - np.argmax(inside[..., ::-1], axis=-1), -1)
+    out = np.zeros(gap.shape[0])
+    for k in np.flatnonzero(last >= 0):
+        i = last[k]
+        if i == n - 1:
+            out[k] = r[-1]
+            continue
+        g0, g1 = gap[k, i], gap[k, i + 1]
+        out[k] = r[i] + (level - g0) / (g1 - g0) * (r[i + 1] - r[i])
+    return out
+
+
+def pull_off_force(result: Result) -> float | None:
+    """Most negative force on the retract branch, as a positive tension (N).
+
+    ``None`` when the drive has no retract branch.
+    """
+    mask = result.on_branch(RETRACT)
+    if not mask.any():
+        return None
+    return float(max(0.0, -result.force[mask].min()))
+
+
+def dissipated_energy(result: Result) -> float | None:
+    """Loop area ``-closed-integral F dh0`` (J); ``None`` for an open path.
+
+    Positive when the unloading branch lies below the loading branch.
+    """
+    h0 = result.h0
+    if len(h0) < 3 or abs(h0[-1] - h0[0]) > 1e-6 * max(np.ptp(h0), 1e-30):
+        return None
+    return float(-np.trapezoid(result.force, h0))
+
+
+def detect_jumps(
+    t: np.ndarray, h0: np.ndarray, h_center: np.ndarray, force: np.ndarray, z0: float
+) -> tuple[Jump, ...]:
+    """Find rapid transitions of the central gap in a time-stepped trajectory.
+
+    A step belongs to a jump when the central gap moves more than
+    ``JUMP_SLOPE`` times faster than the drive; contiguous such steps that
+    move it by more than ``JUMP_MIN_SIZE * z0`` in total form one jump.
+    """
+    dh0 = np.abs(np.diff(h0))
+    dhc = np.diff(h_center)
+    fast = np.abs(dhc) > JUMP_SLOPE * dh0
+    jumps = []
+    i = 0
+    n = len(dhc)
+    while i < n:
+        if not fast[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and fast[j + 1] and np.sign(dhc[j + 1]) == np.sign(dhc[i]):
+            j += 1
+        total = h_center[j + 1] - h_center[i]
+        if abs(total) > JUMP_MIN_SIZE * z0:
+            jumps.append(
+                Jump(
+                    kind="in" if total < 0 else "out",
+                    t=float(t[i]),
+                    h0=float(h0[i]),
+                    h0_end=float(h0[j + 1]),
+                    force_before=float(force[i]),
+                    force_after=float(force[j + 1]),
+                    h_center_before=float(h_center[i]),
+                    h_center_after=float(h_center[j + 1]),
+                )
+            )
+        i = j + 1
+    return tuple(jumps)
+
+
+def summary(result: Result) -> dict[str, Any]:
+    """The numbers every run reports (INTERFACE.md summary.json)."""
+    case = result.case
+    pull_off = pull_off_force(result)
+    jkr = jkr_pull_off(case.radius, case.work_of_adhesion)
+    return {
+        "pull_off_force_N": pull_off,
+        "pull_off_over_jkr": None if pull_off is None else pull_off / jkr,
+        "jkr_pull_off_N": jkr,
+        "dissipated_energy_J": dissipated_energy(result),
+        "max_contact_radius_m": float(result.contact_radius.max()) if len(result) else 0.0,
+        "max_force_N": float(result.force.max()) if len(result) else None,
+        "min_force_N": float(result.force.min()) if len(result) else None,
+        "jumps": [j.to_dict() for j in result.jumps],
+        "n_steps": len(result),
+        "wall_time_s": result.wall_time,
+    }
