@@ -134,8 +134,11 @@ class Geometry:
             return cls(radius=d["radius"])
         if "radius_1" not in d or "radius_2" not in d:
             raise CaseError("geometry.radius", "is required (or both radius_1 and radius_2)")
-        r1 = _positive("geometry.radius_1", d["radius_1"], allow_inf=True)
-        r2 = _positive("geometry.radius_2", d["radius_2"], allow_inf=True)
+        # "inf" (a string) is accepted because JSON has no infinity
+        r1, r2 = (
+            _positive(f"geometry.{k}", math.inf if d[k] == "inf" else d[k], allow_inf=True)
+            for k in ("radius_1", "radius_2")
+        )
         if math.isinf(r1) and math.isinf(r2):
             raise CaseError("geometry", "radius_1 and radius_2 cannot both be inf (two flats)")
         return cls(radius=1.0 / (1.0 / r1 + 1.0 / r2), radius_1=r1, radius_2=r2)
@@ -164,16 +167,31 @@ class Material:
         Instantaneous modulus, Pa (> 0).
     terms
         Kelvin-Voigt terms; empty for an elastic body.
+    sls_E_inf
+        Set by :meth:`standard_linear_solid` only: E_inf exactly as
+        given, so that :meth:`to_dict` writes back the user's value
+        (``1/(1/E_0 + 1/E_1)`` differs from it in the last digit).
+        Not part of equality.
     """
 
     E_0: float  #: Pa
     terms: tuple[CreepTerm, ...] = ()
+    sls_E_inf: float | None = field(default=None, repr=False, compare=False)  #: Pa
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "E_0", _positive("material.E_0", self.E_0))
+        object.__setattr__(self, "terms", tuple(self.terms))
         for i, term in enumerate(self.terms):
             _positive(f"material.terms[{i}].E", term.modulus)
             _positive(f"material.terms[{i}].tau", term.tau)
+        if self.sls_E_inf is not None:
+            derived = 1.0 / (1.0 / self.E_0 + sum(1.0 / t.modulus for t in self.terms))
+            if len(self.terms) != 1 or not math.isclose(self.sls_E_inf, derived, rel_tol=1e-9):
+                raise CaseError(
+                    "material.E_inf",
+                    f"{self.sls_E_inf:g} Pa is inconsistent with E_0 and the creep term "
+                    f"(which give {derived:g} Pa); build the material with standard_linear_solid",
+                )
 
     @classmethod
     def elastic(cls, modulus: float) -> Material:
@@ -190,7 +208,7 @@ class Material:
                 f"must be > material.E_inf ({E_inf:g} Pa) for a viscoelastic solid; got "
                 f"{E_0:g} Pa (use a single key E = ... for an elastic body)",
             )
-        return cls(E_0=E_0, terms=(CreepTerm(1.0 / (1.0 / E_inf - 1.0 / E_0), tau),))
+        return cls(E_0=E_0, terms=(CreepTerm(1.0 / (1.0 / E_inf - 1.0 / E_0), tau),), sls_E_inf=E_inf)
 
     @property
     def is_elastic(self) -> bool:
@@ -199,6 +217,10 @@ class Material:
     @property
     def E_inf(self) -> float:
         """Long-time (relaxed) modulus, Pa."""
+        if self.sls_E_inf is not None:
+            return self.sls_E_inf
+        if not self.terms:
+            return self.E_0
         return 1.0 / (1.0 / self.E_0 + sum(1.0 / t.modulus for t in self.terms))
 
     @property
@@ -263,11 +285,15 @@ class Material:
         return cls.standard_linear_solid(d["E_inf"], d["E_0"], d["tau"])
 
     def to_dict(self) -> dict:
+        """The case-file form; ``from_dict(to_dict())`` gives an equal material.
+
+        An SLS built from ``E_inf, E_0, tau`` is written in that form; a
+        material built from terms keeps the terms form (exact moduli).
+        """
         if self.is_elastic:
             return {"E": self.E_0}
-        if len(self.terms) == 1:
-            # 15 digits undo the round-off of 1/(1/E_0 + 1/E_1) for a round-trip
-            return {"E_inf": float(f"{self.E_inf:.15g}"), "E_0": self.E_0, "tau": self.terms[0].tau}
+        if self.sls_E_inf is not None:
+            return {"E_inf": self.sls_E_inf, "E_0": self.E_0, "tau": self.terms[0].tau}
         return {"E_0": self.E_0, "terms": [{"E": t.modulus, "tau": t.tau} for t in self.terms]}
 
 
@@ -370,6 +396,8 @@ def _dataclass_from_dict(cls, section: str, d: dict):
 
 
 SECTIONS = ("geometry", "forces", "material", "drive", "numerics", "fem")
+DRIVE_KEYS = ("kind", "start", "turn", "speed", "points")
+MATERIAL_KEYS = ("E", "E_inf", "E_0", "tau", "terms")
 
 
 # -- the case -----------------------------------------------------------------
@@ -413,8 +441,8 @@ class Case:
         for key in ("hamaker", "z0"):
             if key not in forces_d:
                 raise CaseError(f"forces.{key}", "is required")
+        _check_keys("drive", d["drive"], DRIVE_KEYS)
         drive_d = dict(d["drive"])
-        _check_keys("drive", drive_d, ("kind", "start", "turn", "speed", "points"))
         return cls(
             geometry=Geometry.from_dict(d["geometry"]),
             forces=VanDerWaals(
@@ -444,20 +472,38 @@ class Case:
         """New case with dotted-key overrides, e.g. ``{"drive.speed": 2e-6}``.
 
         A section may also be replaced whole: ``{"material": {"E": 1e9}}``.
+        All overrides are applied before the result is validated, so that
+        a form can be switched with several keys at once:
+
+        - material: ``E`` makes the body elastic; ``E_inf``/``E_0``/``tau``
+          on an elastic body start a standard linear solid from
+          ``E_inf = E`` (give the missing keys too); ``terms`` switches to
+          the terms form keeping ``E_0``.
+        - geometry: ``radius`` replaces ``radius_1``/``radius_2`` and vice
+          versa.
+        - drive: ``kind`` drops the keys the new kind does not take
+          (unless they are overridden too); ``points`` alone implies
+          ``kind = "path"``.
         """
         d = self.to_dict()
+        given: set[str] = set()
         for key, value in overrides.items():
             parts = key.split(".")
             if parts[0] not in SECTIONS:
                 hint = difflib.get_close_matches(parts[0], SECTIONS, n=1)
-                raise CaseError(key, "unknown section" + (f"; did you mean {hint[0]!r}?" if hint else ""))
+                extra = f"; did you mean {hint[0]!r}?" if hint else f"; sections: {', '.join(SECTIONS)}"
+                raise CaseError(key, "unknown section" + extra)
             if len(parts) == 1:
                 d[parts[0]] = value
+                given.add(parts[0])
                 continue
-            if len(parts) != 2:
+            if len(parts) != 2 or not parts[1]:
                 raise CaseError(key, "override keys look like section.key")
             section, name = parts
-            if section == "material" and name in ("E", "E_inf", "E_0", "tau", "terms"):
+            given.add(key)
+            if not isinstance(d.get(section), dict):
+                d[section] = {}
+            if section == "material" and name in MATERIAL_KEYS:
                 d["material"] = _override_material(d["material"], name, value)
             elif section == "geometry" and name in ("radius", "radius_1", "radius_2"):
                 if name == "radius":
@@ -467,6 +513,10 @@ class Case:
                     d["geometry"][name] = value
             else:
                 d[section][name] = value
+        if isinstance(d.get("material"), dict):
+            d["material"] = _finish_material(d["material"])
+        if isinstance(d.get("drive"), dict) and "drive" not in given:
+            d["drive"] = _finish_drive(d["drive"], given)
         return Case.from_dict(d)
 
     def fingerprint(self) -> str:
@@ -479,20 +529,55 @@ class Case:
 
 
 def _override_material(current: dict, name: str, value: Any) -> dict:
-    """Apply one material override, switching the form where needed."""
+    """Apply one material override, switching the form where needed.
+
+    Missing keys of a new form are left as ``None`` placeholders and
+    reported by :func:`_finish_material` once every override is in.
+    """
     if name == "E":
         return {"E": value}
     if name == "terms":
-        out = {"E_0": current.get("E_0", current.get("E")), "terms": value}
-        return out
+        return {"E_0": current.get("E_0", current.get("E")), "terms": value}
     out = dict(current)
-    if "E" in out:  # elastic -> SLS needs all three keys; start from E as E_inf
+    if "E" in out:  # elastic -> SLS: start from E as E_inf
         out = {"E_inf": out["E"], "E_0": None, "tau": None}
+    elif "terms" in out and name in ("E_inf", "tau"):
+        terms = out["terms"]
+        if isinstance(terms, list) and len(terms) == 1 and isinstance(terms[0], dict):
+            # one creep term -> the equivalent SLS, then override
+            e0, e1 = out.get("E_0"), terms[0].get("E")
+            try:
+                e_inf = 1.0 / (1.0 / float(e0) + 1.0 / float(e1))
+            except (TypeError, ValueError, ZeroDivisionError):
+                e_inf = None
+            out = {"E_inf": e_inf, "E_0": e0, "tau": terms[0].get("tau")}
     out[name] = value
-    missing = [k for k in ("E_inf", "E_0", "tau") if out.get(k) is None]
-    if "terms" not in out and missing:
-        raise CaseError(f"material.{missing[0]}", "is required when switching to a viscoelastic body")
     return out
+
+
+def _finish_material(d: dict) -> dict:
+    missing = [k for k in ("E_inf", "E_0", "tau") if k in d and d[k] is None]
+    if missing:
+        raise CaseError(
+            f"material.{missing[0]}",
+            "is required when switching to a viscoelastic body (give E_inf, E_0 and tau, "
+            "e.g. --set material.E_0=1e10 --set material.tau=1e-3)",
+        )
+    return d
+
+
+def _finish_drive(d: dict, given: set[str]) -> dict:
+    """Drop keys that a drive kind switched by an override does not take."""
+    d = dict(d)
+    if "drive.points" in given and "drive.kind" not in given:
+        d["kind"] = "path"
+    kind = d.get("kind")
+    keep = {"path": ("points",), "static": ("start", "turn"), "triangle": ("start", "turn", "speed")}
+    if kind in keep:
+        for key in ("start", "turn", "speed", "points"):
+            if key in d and key not in keep[kind] and f"drive.{key}" not in given:
+                del d[key]
+    return d
 
 
 def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Case:
