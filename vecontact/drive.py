@@ -20,6 +20,7 @@ Kinds
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 
@@ -68,7 +69,11 @@ class Drive:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise CaseError("drive.kind", f"must be one of {', '.join(KINDS)}; got {self.kind!r}")
+            hint = difflib.get_close_matches(str(self.kind), KINDS, n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise CaseError(
+                "drive.kind", f"must be one of {', '.join(map(repr, KINDS))}; got {self.kind!r}{extra}"
+            )
         if self.kind in ("triangle", "static"):
             for key in ("start", "turn"):
                 if getattr(self, key) is None:
@@ -160,12 +165,14 @@ class Drive:
     def branches(self, t: np.ndarray) -> np.ndarray:
         """Branch label per time: ``approach`` while h0 last moved down.
 
-        A hold keeps the label of the motion before it; a path that starts
-        with a hold is on the approach branch.
+        A hold keeps the label of the motion before it; a hold at the start
+        of a path takes the label of the first motion (so a path that
+        dwells and then retracts is all on the retract branch).
         """
         tk, hk = self.knots()
         slopes = np.diff(hk)
-        current = APPROACH
+        moving = slopes[slopes != 0]  # never empty: a path must move
+        current = APPROACH if moving[0] < 0 else RETRACT
         seg_label = []
         for s in slopes:
             if s < 0:
