@@ -33,25 +33,30 @@ JUMP_MIN_SIZE = 1.0
 def contact_radius(r: np.ndarray, gap: np.ndarray, z0: float) -> np.ndarray:
     """Largest r with ``gap < 1.1 z0`` (0 where none), linearly interpolated.
 
-    ``gap`` has shape (..., n_r) over the increasing radii ``r`` (m). The
-    crossing between the last node inside and the next node outside is
-    interpolated linearly, so the contact radius varies continuously.
+    ``gap`` has shape (..., n_r) over the increasing radii ``r`` (m); the
+    result has shape ``gap.shape[:-1]`` (``(1,)`` for a single 1-D
+    profile). The crossing between the last node inside and the next node
+    outside is interpolated linearly, so the contact radius varies
+    continuously; when the last node is inside, the result is ``r[-1]``.
     """
-    gap = np.atleast_2d(gap)
+    r = np.asarray(r, dtype=float)
+    gap = np.atleast_2d(np.asarray(gap, dtype=float))
+    if gap.shape[-1] != r.shape[-1]:
+        raise ValueError(f"gap has {gap.shape[-1]} radial nodes, r has {r.shape[-1]}")
     level = CONTACT_GAP_FACTOR * z0
     inside = gap < level
     n = gap.shape[-1]
-    # index of the last node inside (-1 if none)
-    last = np.where(inside.any(axis=-1), n - 1 - np.argmax(inside[..., ::-1], axis=-1), -1)
-    out = np.zeros(gap.shape[0])
-    for k in np.flatnonzero(last >= 0):
-        i = last[k]
-        if i == n - 1:
-            out[k] = r[-1]
-            continue
-        g0, g1 = gap[k, i], gap[k, i + 1]
-        out[k] = r[i] + (level - g0) / (g1 - g0) * (r[i + 1] - r[i])
-    return out
+    found = inside.any(axis=-1)
+    # index of the last node inside (0 where none; masked out below)
+    last = n - 1 - np.argmax(inside[..., ::-1], axis=-1)
+    nxt = np.minimum(last + 1, n - 1)
+    g0 = np.take_along_axis(gap, last[..., None], axis=-1)[..., 0]
+    g1 = np.take_along_axis(gap, nxt[..., None], axis=-1)[..., 0]
+    at_end = last == n - 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(at_end, 0.0, (level - g0) / np.where(at_end, 1.0, g1 - g0))
+    out = r[last] + frac * (r[nxt] - r[last])
+    return np.where(found, out, 0.0)
 
 
 def pull_off_force(result: Result) -> float | None:
