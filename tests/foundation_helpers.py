@@ -33,8 +33,11 @@ def synthetic_result(
     h0 = drive.h0(t)
     branch = drive.branches(t)
     force = loop_forces(h0, branch, stiffness=STIFFNESS, lag=lag)
-    u0 = np.where(h0 > 2 * NM, 0.1 * NM, -0.2 * (2 * NM - h0))
-    h_center = np.maximum(h0 - u0, 0.4 * NM)
+    # snaps into contact at h0 = 2 nm on approach and out at 4 nm on retract
+    stuck = np.where(branch == "approach", h0 <= 2 * NM, h0 < 4 * NM)
+    z0 = case.forces.z0
+    h_center = np.where(stuck, z0 + 0.01 * np.abs(h0), h0 - 0.1 * NM)
+    u0 = h0 - h_center
     contact = np.where(h0 < 2 * NM, 1e-8 * np.sqrt(np.clip(2 * NM - h0, 0, None) / NM), 0.0)
     prof = None
     if profiles:

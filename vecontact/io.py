@@ -38,17 +38,33 @@ PROFILE_UNITS = {
 }
 
 
-def _jsonable(x: Any) -> Any:
+#: files this writer owns: a new run replaces or removes every one of them
+OWNED_FILES = (
+    "summary.json",
+    "trajectory.csv",
+    "profiles.npz",
+    "unstable_branch.npz",
+    "force.png",
+    "deformation.png",
+    "contact_radius.png",
+    "profiles.png",
+)
+
+
+def _jsonable(x: Any, *, inf: Any = None) -> Any:
+    """Strict-JSON data: NaN -> null, +-inf -> ``inf`` (default null)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): _jsonable(v, inf=inf) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
+        return [_jsonable(v, inf=inf) for v in x]
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return _jsonable(x.tolist(), inf=inf)
     if isinstance(x, np.generic):
-        return _jsonable(x.item())
+        return _jsonable(x.item(), inf=inf)
     if isinstance(x, float) and not math.isfinite(x):
-        return None
+        if math.isnan(x) or inf is None:
+            return None
+        return inf if x > 0 else f"-{inf}"
     return x
 
 
@@ -63,7 +79,8 @@ def summary_dict(result: Result) -> dict[str, Any]:
             "solver": result.solver,
             "method": result.method,
             "settings": result.settings,
-            "case": result.case.to_dict(),
+            # JSON has no infinity: a flat (radius_2 = inf) is written "inf"
+            "case": _jsonable(result.case.to_dict(), inf="inf"),
             **summary(result),
             "diagnostics": diag,
         }
@@ -130,8 +147,12 @@ def write_outputs(result: Result, out_dir: str | Path, *, plots: bool = True) ->
             from vecontact.plots import plot_result
 
             plot_result(result, stage)
+        new = {item.name for item in stage.iterdir()}
         for item in stage.iterdir():
             os.replace(item, out / item.name)
+        for name in OWNED_FILES:  # stale outputs of an earlier, different run
+            if name not in new:
+                (out / name).unlink(missing_ok=True)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return out

@@ -132,9 +132,11 @@ class Result:
         if self.branch.shape != (n,):
             raise ValueError("Result.branch must have one label per step")
         if self.profiles is not None:
-            for name in ("gap", "deformation", "pressure"):
-                if not np.all(np.isfinite(getattr(self.profiles, name))):
-                    raise SolverError(f"{self.solver}/{self.method} produced non-finite profiles")
+            for name in ("r", "t", "h0", "gap", "deformation", "pressure"):
+                if not np.all(np.isfinite(np.asarray(getattr(self.profiles, name), dtype=float))):
+                    raise SolverError(
+                        f"{self.solver}/{self.method} produced a non-finite profiles.{name}"
+                    )
 
     def __len__(self) -> int:
         return len(self.t)
