@@ -36,15 +36,25 @@ COMMAND_MODULES = (
 
 
 def parse_assignment(text: str) -> tuple[str, Any]:
-    """Parse ``section.key=value`` (value in TOML syntax, else a string)."""
+    """Parse ``section.key=value``.
+
+    The value is read as TOML (``2e-6``, ``"picard"``, ``[[0, 1e-8], [1, 0]]``,
+    ``inf``, ``true``), else as a Python float (``.5e-6``), else it is
+    taken as a bare string (``picard``).
+    """
     if "=" not in text:
         raise CaseError("--set", f"expects section.key=value, got {text!r}")
     key, raw = text.split("=", 1)
     key, raw = key.strip(), raw.strip()
+    if not key:
+        raise CaseError("--set", f"expects section.key=value, got {text!r}")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw
+        try:
+            value = float(raw)
+        except ValueError:
+            value = raw
     return key, value
 
 
@@ -110,13 +120,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float)
     p.add_argument("--set", action="append", default=[])
     p.set_defaults(func=_cmd_case)
+    broken = []
     for name in COMMAND_MODULES:
         try:
             found = importlib.util.find_spec(name) is not None
         except ModuleNotFoundError:
             found = False
-        if found:
+        if not found:
+            continue
+        try:
             importlib.import_module(name).register(sub)
+        except Exception as exc:  # one broken command must not take down the others
+            broken.append(f"{name} ({type(exc).__name__}: {exc})")
+    if broken:
+        note = "; could not load " + ", ".join(broken)
+        plain_error = parser.error
+        parser.error = lambda message: plain_error(message + note)  # type: ignore[method-assign]
     return parser
 
 
