@@ -116,26 +116,27 @@ def test_non_positive_values_are_rejected(field, allowed, value):
 )
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
 def test_nan_and_inf_are_rejected(field, value):
-    with pytest.raises(CaseError, match=r"must be (a number|finite|> 0)") as info:
+    expected = r"must be (a number > 0, got NaN|a finite number, got|finite and > 0, got -?inf)"
+    with pytest.raises(CaseError, match=expected) as info:
         Case.from_dict(with_value(field, value))
     assert info.value.field == field
 
 
 @pytest.mark.parametrize("field", ["geometry.radius", "forces.z0", "material.E_0", "drive.speed"])
 def test_non_numbers_are_rejected(field):
-    with pytest.raises(CaseError, match="must be a number") as info:
+    with pytest.raises(CaseError, match=r"must be a (finite )?number( > 0)?, got .ten.") as info:
         Case.from_dict(with_value(field, "ten"))
     assert info.value.field == field
 
 
 def test_booleans_are_not_numbers():
-    with pytest.raises(CaseError, match="must be a number, got True"):
+    with pytest.raises(CaseError, match=r"must be a number > 0, got True"):
         Case.from_dict(with_value("forces.z0", True))
 
 
 def test_nan_from_toml_text_is_rejected():
     text = DEFAULT_CASE_TOML.replace("z0 = 0.5e-9", "z0 = nan")
-    with pytest.raises(CaseError, match="forces.z0: must be a number, got NaN"):
+    with pytest.raises(CaseError, match=r"forces.z0: must be a number > 0, got NaN"):
         Case.from_dict(tomllib.loads(text))
 
 
@@ -155,7 +156,7 @@ def test_flat_counterface_radius_inf_is_allowed():
     [
         ({"radius_1": math.inf, "radius_2": math.inf}, "geometry", "cannot both be inf"),
         ({"radius_1": -1e-6, "radius_2": math.inf}, "geometry.radius_1", "must be > 0"),
-        ({"radius_1": 1e-6, "radius_2": math.nan}, "geometry.radius_2", "got NaN"),
+        ({"radius_1": 1e-6, "radius_2": math.nan}, "geometry.radius_2", r"> 0 \(inf allowed\), got NaN"),
         ({"radius_1": 1e-6, "radius_2": -math.inf}, "geometry.radius_2", "must be > 0"),
         ({"radius_1": 1e-6}, "geometry.radius", "is required"),
         ({}, "geometry.radius", "is required"),
@@ -394,7 +395,7 @@ def test_bad_numerics(key, value, match):
 def test_numerics_r_fine_must_not_exceed_r_max():
     d = base()
     d["numerics"] = {"r_fine": 2e-6, "r_max": 1e-6}
-    with pytest.raises(CaseError, match="must not exceed numerics.r_max") as info:
+    with pytest.raises(CaseError, match=r"must not exceed numerics.r_max \(1e-06 m\); got 2e-06 m") as info:
         Case.from_dict(d)
     assert info.value.field == "numerics.r_fine"
 
@@ -412,7 +413,7 @@ def test_numerics_accepts_valid_settings():
     [
         ("poisson", 0.5, r"must be in \[0, 0.5\); got 0.5"),
         ("poisson", -0.1, r"must be in \[0, 0.5\)"),
-        ("poisson", math.nan, "got NaN"),
+        ("poisson", math.nan, r"must be a number in \[0, 0.5\), got NaN"),
         ("counterface", "wall", "must be one of 'flat', 'sphere'"),
         ("relaxation", "bulk", "must be one of 'proportional', 'shear'"),
         ("holder", "equater", "did you mean 'equator'"),

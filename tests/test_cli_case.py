@@ -83,7 +83,7 @@ def test_a_missing_case_file_exits_2(tmp_path):
 @pytest.mark.parametrize(
     ("assignment", "fragments"),
     [
-        ("drive.speed=fast", ["drive.speed", "must be a number, got 'fast'"]),
+        ("drive.speed=fast", ["drive.speed", "must be a finite number, got 'fast'"]),
         ("drive.speed=-1e-6", ["drive.speed", "must be > 0 m/s"]),
         ("drive.sped=1e-6", ["drive.sped", "did you mean 'speed'"]),
         ("numerics.method=newtn", ["numerics.method", "did you mean 'newton'"]),

@@ -138,9 +138,9 @@ def test_path_takes_only_points():
         (dict(start=1e-8, turn=1e-8, speed=1e-6), "drive.turn", r"must be below drive.start \(1e-08 m\)"),
         (dict(start=1e-8, turn=2e-8, speed=1e-6), "drive.turn", "got 2e-08 m"),
         (dict(start=1e-8, turn=-1e-8, speed=0.0), "drive.speed", "must be > 0 m/s; got 0"),
-        (dict(start=1e-8, turn=-1e-8, speed=math.inf), "drive.speed", "must be finite"),
-        (dict(start=math.nan, turn=-1e-8, speed=1e-6), "drive.start", "must be finite"),
-        (dict(start="a", turn=-1e-8, speed=1e-6), "drive.start", "must be a number"),
+        (dict(start=1e-8, turn=-1e-8, speed=math.inf), "drive.speed", "must be a finite number, got"),
+        (dict(start=math.nan, turn=-1e-8, speed=1e-6), "drive.start", "must be a finite number, got"),
+        (dict(start="a", turn=-1e-8, speed=1e-6), "drive.start", "must be a finite number, got .a."),
         (dict(start=1e-8, turn=-1e-8, speed=1e-6, points=[[0, 1], [1, 2]]), "drive.points", "only for"),
     ],
 )

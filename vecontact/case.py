@@ -70,17 +70,17 @@ speed = 1e-6
 
 
 # -- field checks -------------------------------------------------------------
-def _number(name: str, value: Any) -> float:
+def _number(name: str, value: Any, expected: str = "a number") -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise CaseError(name, f"must be a number, got {value!r}")
+        raise CaseError(name, f"must be {expected}, got {value!r}")
     value = float(value)
     if math.isnan(value):
-        raise CaseError(name, "must be a number, got NaN")
+        raise CaseError(name, f"must be {expected}, got NaN")
     return value
 
 
 def _positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
-    value = _number(name, value)
+    value = _number(name, value, "a number > 0" + (" (inf allowed)" if allow_inf else ""))
     if math.isinf(value) and not allow_inf:
         raise CaseError(name, f"must be finite and > 0, got {value}")
     if not value > 0:
@@ -343,14 +343,17 @@ class Numerics:
             v = getattr(self, key)
             if not isinstance(v, int) or isinstance(v, bool) or v < lo:
                 raise CaseError(f"numerics.{key}", f"must be an integer >= {lo}; got {v!r}")
-        g = _number("numerics.growth", self.growth)
+        g = _number("numerics.growth", self.growth, "a number in [1, 2]")
         if not 1.0 <= g <= 2.0:
             raise CaseError("numerics.growth", f"must be in [1, 2]; got {g:g}")
-        m = _number("numerics.picard_mixing", self.picard_mixing)
+        m = _number("numerics.picard_mixing", self.picard_mixing, "a number in (0, 1]")
         if not 0 < m <= 1:
             raise CaseError("numerics.picard_mixing", f"must be in (0, 1]; got {m:g}")
         if self.r_fine is not None and self.r_max is not None and self.r_fine > self.r_max:
-            raise CaseError("numerics.r_fine", "must not exceed numerics.r_max")
+            raise CaseError(
+                "numerics.r_fine",
+                f"must not exceed numerics.r_max ({self.r_max:g} m); got {self.r_fine:g} m",
+            )
         if not isinstance(self.trace_unstable, bool):
             raise CaseError("numerics.trace_unstable", "must be true or false")
 
@@ -368,7 +371,7 @@ class FemSettings:
     sphere_radius: float | None = None  #: m, default from the geometry
 
     def __post_init__(self) -> None:
-        nu = _number("fem.poisson", self.poisson)
+        nu = _number("fem.poisson", self.poisson, "a number in [0, 0.5)")
         if not 0.0 <= nu < 0.5:
             raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
         _choice("fem.counterface", self.counterface, ("flat", "sphere"))

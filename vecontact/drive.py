@@ -39,9 +39,9 @@ def _finite(field: str, value: float) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
-        raise CaseError(field, f"must be a number, got {value!r}") from None
+        raise CaseError(field, f"must be a finite number, got {value!r}") from None
     if not math.isfinite(value):
-        raise CaseError(field, f"must be finite, got {value}")
+        raise CaseError(field, f"must be a finite number, got {value}")
     return value
 
 
