@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -589,3 +590,16 @@ def test_bad_override_values_name_the_field():
     with pytest.raises(CaseError, match=r"must be in \[0, 0.5\)") as info:
         default_case().with_overrides({"fem.poisson": 0.7})
     assert info.value.field == "fem.poisson"
+
+
+def test_the_readme_case_example_is_the_default_case():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Case file", 1)[1]
+    block = section.split("```toml\n", 1)[1].split("```", 1)[0]
+    assert Case.from_dict(tomllib.loads(block)) == default_case()
+    # every numerics and fem key is documented
+    for settings in (Numerics, FemSettings):
+        for key in (f.name for f in dataclasses.fields(settings)):
+            assert f"`{key}`" in section, key
