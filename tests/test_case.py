@@ -603,3 +603,10 @@ def test_the_readme_case_example_is_the_default_case():
     for settings in (Numerics, FemSettings):
         for key in (f.name for f in dataclasses.fields(settings)):
             assert f"`{key}`" in section, key
+
+
+@pytest.mark.parametrize("value", [[1], {"a": 1}, None, 3])
+def test_a_drive_kind_of_the_wrong_type_is_a_case_error(value):
+    with pytest.raises(CaseError, match="must be one of 'triangle', 'path', 'static'") as info:
+        default_case().with_overrides({"drive.kind": value})
+    assert info.value.field == "drive.kind"

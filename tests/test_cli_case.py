@@ -80,6 +80,18 @@ def test_a_missing_case_file_exits_2(tmp_path):
     assert_case_error(vecontact("case", "nope.toml", cwd=tmp_path), "cannot read case file nope.toml")
 
 
+@pytest.mark.parametrize("kind", ["directory", "binary"])
+def test_an_unreadable_case_file_returns_2(tmp_path, kind, capsys):
+    path = tmp_path / "c.toml"
+    if kind == "directory":
+        path.mkdir()
+    else:
+        path.write_bytes(b"\xff\xfe[geometry]\n")
+    assert main(["case", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vecontact: error: ") and "c.toml" in err and err.count("\n") == 1
+
+
 @pytest.mark.parametrize(
     ("assignment", "fragments"),
     [

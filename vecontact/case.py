@@ -576,7 +576,7 @@ def _finish_drive(d: dict, given: set[str]) -> dict:
         d["kind"] = "path"
     kind = d.get("kind")
     keep = {"path": ("points",), "static": ("start", "turn"), "triangle": ("start", "turn", "speed")}
-    if kind in keep:
+    if isinstance(kind, str) and kind in keep:
         for key in ("start", "turn", "speed", "points"):
             if key in d and key not in keep[kind] and f"drive.{key}" not in given:
                 del d[key]
@@ -590,9 +590,13 @@ def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None
     else:
         path = Path(source)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")  # TOML is UTF-8
         except OSError as exc:
             raise CaseError("", f"cannot read case file {path}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise CaseError(
+                "", f"{path} is not a text (UTF-8) TOML file: byte {exc.start} cannot be decoded"
+            ) from None
         try:
             d = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
