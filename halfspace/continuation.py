@@ -1,0 +1,145 @@
+"""Pseudo-arclength continuation of equilibria in the drive h0.
+
+Traces the solution curve of a :class:`~halfspace.equilibrium.StepProblem`
+through folds (the jump points), including the unstable branch. Points
+are in the model units. The inner product for arclength is
+``<a, b> = a_u . b_u / N + a_h0 b_h0``.
+
+Stability along a traced curve: ``sign(det J) * sign(dh0/ds)`` is
+constant, and the start point is stable, so a point is stable exactly
+when the tangent's h0 component has the sign of the tracing direction.
+
+References
+----------
+H. B. Keller, in *Applications of Bifurcation Theory* (1977);
+E. L. Allgower and K. Georg, *Numerical Continuation Methods* (1990).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lu_factor, lu_solve
+
+from halfspace.equilibrium import (
+    Evaluation,
+    NewtonFailure,
+    StepProblem,
+    max_step_fraction,
+)
+
+__all__ = ["CurvePoint", "trace"]
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One point of a traced equilibrium curve."""
+
+    ev: Evaluation
+    tangent_u: np.ndarray
+    tangent_h0: float
+    stable: bool
+    iterations: int
+
+    @property
+    def h0(self) -> float:
+        return self.ev.h0
+
+
+def _bordered(problem: StepProblem, ev: Evaluation, t_u: np.ndarray, t_h: float) -> np.ndarray:
+    J, dF_dh0 = problem.jacobian(ev)
+    n = len(t_u)
+    A = np.empty((n + 1, n + 1))
+    A[:n, :n] = J
+    A[:n, n] = dF_dh0
+    A[n, :n] = t_u / n
+    A[n, n] = t_h
+    return A
+
+
+def _normalize(z: np.ndarray) -> tuple[np.ndarray, float]:
+    n = len(z) - 1
+    norm = np.sqrt(z[:n] @ z[:n] / n + z[n] ** 2)
+    return z[:n] / norm, float(z[n] / norm)
+
+
+def _tangent(problem: StepProblem, ev: Evaluation, t_u: np.ndarray, t_h: float):
+    A = _bordered(problem, ev, t_u, t_h)
+    rhs = np.zeros(len(t_u) + 1)
+    rhs[-1] = 1.0
+    z = np.linalg.solve(A, rhs)
+    new_u, new_h = _normalize(z)
+    if new_u @ t_u / len(t_u) + new_h * t_h < 0:
+        new_u, new_h = -new_u, -new_h
+    return new_u, new_h
+
+
+def _correct(problem, u_pred, h_pred, t_u, t_h, *, tol, max_iter):
+    """Newton on [F = 0, <t, x - x_pred> = 0] from the predictor."""
+    u, h0 = u_pred.copy(), h_pred
+    n = len(u)
+    for it in range(1, max_iter + 1):
+        ev = problem.evaluate(u, h0)
+        g = (t_u @ (u - u_pred)) / n + t_h * (h0 - h_pred)
+        A = _bordered(problem, ev, t_u, t_h)
+        dz = -lu_solve(lu_factor(A, check_finite=False), np.append(ev.residual, g),
+                       check_finite=False)
+        alpha = max_step_fraction(ev.gap, dz[:n] - dz[n])
+        u = u + alpha * dz[:n]
+        h0 = h0 + alpha * dz[n]
+        if alpha == 1.0 and np.abs(dz).max() < tol:
+            return problem.evaluate(u, h0), it
+    raise NewtonFailure("continuation corrector did not converge")
+
+
+def trace(
+    problem: StepProblem,
+    start: Evaluation,
+    direction: float,
+    stop: Callable[[CurvePoint], bool],
+    *,
+    ds: float,
+    ds_max: float,
+    dh0_max: float,
+    du_max: float,
+    tol: float,
+    max_iter: int = 12,
+    max_points: int = 20000,
+    ds_min: float = 1e-9,
+) -> list[CurvePoint]:
+    """Trace equilibria from the converged ``start`` until ``stop(point)``.
+
+    ``direction`` (+1 or -1) is the initial sense of h0. Step control:
+    the arclength grows after easy corrections and shrinks when the
+    corrector fails or when h0 or any u change by more than ``dh0_max``
+    or ``du_max`` (model units).
+    """
+    n = problem.model.n
+    t_u, t_h = _tangent(problem, start, np.zeros(n), float(direction))
+    points = [CurvePoint(start, t_u, t_h, True, 0)]
+    while len(points) < max_points:
+        cur = points[-1]
+        try:
+            ev, its = _correct(problem, cur.ev.u + ds * t_u, cur.h0 + ds * t_h, t_u, t_h,
+                               tol=tol, max_iter=max_iter)
+            too_far = (abs(ev.h0 - cur.h0) > dh0_max
+                       or np.abs(ev.u - cur.ev.u).max() > du_max)
+        except NewtonFailure:
+            too_far, its = True, max_iter
+        if too_far:
+            ds *= 0.5
+            if ds < ds_min:
+                raise NewtonFailure(f"continuation step underflow near h0 = {cur.h0:.6g} z0")
+            continue
+        new_u, new_h = _tangent(problem, ev, t_u, t_h)
+        point = CurvePoint(ev, new_u, new_h, bool(new_h * direction > 0), its)
+        points.append(point)
+        t_u, t_h = new_u, new_h
+        if stop(point):
+            return points
+        if its <= 3:
+            ds = min(ds * 1.6, ds_max)
+    raise NewtonFailure(f"continuation exceeded {max_points} points")
+

@@ -1,0 +1,192 @@
+r"""Nondimensional half-space model of one case: scales, grid, operators.
+
+Unit system (all solvers in :mod:`halfspace` work in it):
+
+- normal lengths (gap h, deformation u, drive h0) in ``z0``;
+- radii in ``ell = sqrt(R z0)``, so that the undeformed gap is
+  ``h0 + r^2/2``;
+- pressure in ``P = A / (6 pi z0^3)``, so that ``p(h) = (h^-9 - h^-3)``;
+- compliances in ``1 / Lambda`` with ``Lambda = 2 P ell / (pi z0)``, so
+  that eq 2 reads ``u = -c q`` with ``c = Lambda / E`` and ``q = G p``;
+- forces in ``P ell^2`` and time in the shortest creep time (or 1 s for
+  an elastic body).
+
+The grid is uniform (published algorithm) or graded: uniform spacing
+``dr`` up to ``r_fine`` (beyond the largest expected contact radius),
+then geometrically growing spacing up to ``r_max`` where the undeformed
+gap exceeds 200 z0. Pressure beyond ``r_max`` is integrated analytically
+by the tail quadrature of :func:`halfspace.kernel.tail_operator`, with
+the far-field decay ``u(s) = u(r_max) r_max / s`` of the deformation.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from halfspace.kernel import influence_matrix, tail_operator
+from vecontact.case import Case
+from vecontact.errors import CaseError
+
+__all__ = ["Model", "build_model", "radial_grid", "jkr_contact_radius"]
+
+#: undeformed gap (in z0) at the grid edge at the closest approach
+EDGE_GAP = 200.0
+
+
+def jkr_contact_radius(penetration: float, radius: float, work: float, modulus: float) -> float:
+    """JKR contact radius (m) at ``penetration`` (m); E = 2 E* (Pa).
+
+    Largest root of ``delta = a^2/R - sqrt(2 pi w a / E*)``.
+    """
+    e_star = modulus / 2.0
+
+    def f(a: float) -> float:
+        return a * a / radius - math.sqrt(2 * math.pi * work * a / e_star) - penetration
+
+    a_min = (math.pi * work * radius**2 / (2 * e_star)) ** (1 / 3)  # where d delta/da = 0
+    hi = max(2 * a_min, math.sqrt(radius * abs(penetration)) * 2 + a_min)
+    while f(hi) < 0:
+        hi *= 2
+    return brentq(f, a_min, hi) if f(a_min) < 0 else a_min
+
+
+def radial_grid(
+    *, dr: float, r_fine: float, r_max: float, growth: float, uniform: bool = False,
+    n_points: int | None = None,
+) -> np.ndarray:
+    """Radial nodes from 0 (same unit as the inputs).
+
+    Uniform: ``n_points`` nodes at spacing ``dr``. Graded: spacing ``dr``
+    up to ``r_fine``, then multiplied by ``growth`` per node up to ``r_max``.
+    """
+    if uniform:
+        return dr * np.arange(n_points)
+    n_fine = max(2, int(math.ceil(r_fine / dr)))
+    nodes = list(dr * np.arange(n_fine + 1))
+    h = dr
+    while nodes[-1] < r_max:
+        h *= growth
+        nodes.append(nodes[-1] + h)
+    return np.array(nodes)
+
+
+@functools.lru_cache(maxsize=8)
+def _operators(nodes_bytes: bytes) -> tuple[np.ndarray, ...]:
+    nodes = np.frombuffer(nodes_bytes)
+    G = influence_matrix(nodes)
+    s_tail, T, w_tail = tail_operator(nodes)
+    return G, _hat_area_weights(nodes), s_tail, T, w_tail
+
+
+def _hat_area_weights(nodes: np.ndarray) -> np.ndarray:
+    """``w_i = 2 pi int phi_i r dr`` (exact for hat functions)."""
+    a, b = nodes[:-1], nodes[1:]
+    h = b - a
+    w = np.zeros_like(nodes)
+    w[:-1] += h * (2 * a + b) / 6
+    w[1:] += h * (a + 2 * b) / 6
+    return 2 * math.pi * w
+
+
+@dataclass(frozen=True)
+class Model:
+    """The case in nondimensional form, with its grid and operators."""
+
+    case: Case
+    z0: float  #: m
+    ell: float  #: m, radial unit sqrt(R z0)
+    pressure_unit: float  #: Pa
+    compliance_unit: float  #: Pa (Lambda); c = Lambda / E
+    time_unit: float  #: s
+    r: np.ndarray  # nodes (in ell)
+    G: np.ndarray  # influence matrix (in ell)
+    weights: np.ndarray  # area weights (in ell^2)
+    s_tail: np.ndarray  # tail quadrature radii (in ell)
+    T_tail: np.ndarray  # tail operator
+    w_tail: np.ndarray  # tail area weights 2 pi s ds (in ell^2)
+
+    @property
+    def n(self) -> int:
+        return len(self.r)
+
+    @property
+    def force_unit(self) -> float:
+        """N per unit of nondimensional force."""
+        return self.pressure_unit * self.ell**2
+
+    def compliance(self, modulus: float) -> float:
+        """Nondimensional compliance ``Lambda / E`` of a modulus E (Pa)."""
+        return self.compliance_unit / modulus
+
+    def geometry(self) -> np.ndarray:
+        """Undeformed gap minus h0 at the nodes: ``r^2 / 2`` (in z0)."""
+        return 0.5 * self.r**2
+
+    def settings(self) -> dict:
+        dr = np.diff(self.r)
+        return {
+            "n_points": self.n,
+            "dr_min_m": float(dr.min() * self.ell),
+            "dr_max_m": float(dr.max() * self.ell),
+            "r_max_m": float(self.r[-1] * self.ell),
+        }
+
+
+def _default_extent(case: Case) -> tuple[float, float]:
+    """Fine-zone and grid extents (m) for the drive's closest approach."""
+    R, z0 = case.radius, case.forces.z0
+    ell = math.sqrt(R * z0)
+    h0_min = case.drive.h0_min
+    a_max = jkr_contact_radius(max(0.0, -h0_min), R, case.work_of_adhesion, case.material.E_inf)
+    r_fine = max(1.3 * a_max + 3 * ell, 5 * ell)
+    r_max = math.sqrt(2 * R * (EDGE_GAP * z0 + max(0.0, -h0_min)))
+    return r_fine, max(r_max, 1.2 * r_fine)
+
+
+def build_model(case: Case) -> Model:
+    """Nondimensionalize ``case`` and build its grid and operators."""
+    num = case.numerics
+    R, z0, A = case.radius, case.forces.z0, case.forces.hamaker
+    ell = math.sqrt(R * z0)
+    P = A / (6 * math.pi * z0**3)
+    uniform = num.grid == "uniform"
+    if uniform:
+        dr = num.dr if num.dr is not None else 6e-9
+        n_points = num.n_points if num.n_points is not None else 300
+        if num.r_max is not None or num.r_fine is not None:
+            raise CaseError("numerics.r_max", "a uniform grid is set by dr and n_points only")
+    else:
+        if num.n_points is not None:
+            raise CaseError("numerics.n_points", "is for grid = 'uniform'; a graded grid uses dr")
+        r_fine_auto, r_max_auto = _default_extent(case)
+        dr = num.dr if num.dr is not None else ell / 25
+        r_fine = num.r_fine if num.r_fine is not None else r_fine_auto
+        r_max = num.r_max if num.r_max is not None else max(r_max_auto, r_fine)
+        n_points = None
+    if dr > 0.5 * ell:
+        raise CaseError(
+            "numerics.dr", f"must resolve the interaction zone: <= {0.5 * ell:.3g} m "
+            f"(half of sqrt(R z0)); got {dr:.3g} m",
+        )
+    if uniform:
+        nodes = radial_grid(dr=dr / ell, r_fine=0, r_max=0, growth=1, uniform=True,
+                            n_points=n_points)
+    else:
+        nodes = radial_grid(dr=dr / ell, r_fine=r_fine / ell, r_max=r_max / ell,
+                            growth=num.growth)
+    if len(nodes) > 20000:
+        raise CaseError("numerics.dr", f"gives {len(nodes)} grid points (> 20000); increase it")
+    G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes())
+    taus = case.material.taus
+    return Model(
+        case=case, z0=z0, ell=ell, pressure_unit=P,
+        compliance_unit=2 * P * ell / (math.pi * z0),
+        time_unit=float(taus.min()) if len(taus) else 1.0,
+        r=nodes, G=G, weights=weights, s_tail=s_tail, T_tail=T, w_tail=w_tail,
+    )
+

@@ -1,0 +1,221 @@
+r"""Implicit viscoelastic time stepping of eq 3 (model units).
+
+The creep compliance ``C(t) = c_0 + sum_k c_k (1 - exp(-t/tau_k))`` turns
+eq 3 into ``u = -c_0 q - sum_k v_k`` with Kelvin-Voigt variables
+``tau_k dv_k/dt + v_k = c_k q`` and ``q = G p`` (see
+:mod:`halfspace.equilibrium`). Over a step ``dt`` with ``q`` linear in
+time the update is exact (exponential integrator, second order):
+
+.. math::
+
+    v_k^{n+1} = e_k v_k^n + c_k (\varphi_k - e_k) q^n + c_k (1 - \varphi_k) q^{n+1},
+    \quad e_k = e^{-x_k},\ \varphi_k = (1 - e_k)/x_k,\ x_k = dt/\tau_k
+
+so each step is the static-like problem ``u = u_hist - c_eff q`` with
+``c_eff = c_0 + sum_k c_k (1 - phi_k)`` between the instantaneous and
+the relaxed compliance, solved by damped Newton. Where that step problem
+has no nearby solution even for tiny steps (a fold of the instantaneous
+response: a genuine jump), the state is carried across by continuation
+in h0 of the same step problem to the next stable branch.
+
+Step control: the local error is estimated by the distance between the
+Newton solution and the linear extrapolation of the two previous steps,
+kept near ``step_tol``; steps never cross drive corners or the h0 levels
+at which profiles are saved.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from halfspace.continuation import trace
+from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
+from halfspace.model import Model
+from vecontact.errors import SolverError
+
+__all__ = ["StepRecord", "ViscoelasticStepper"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One accepted step (model units)."""
+
+    t: float
+    ev: Evaluation
+    iterations: int
+    residual: float
+    dt: float
+    jumped: bool = False
+
+
+@dataclass
+class _State:
+    t: float
+    ev: Evaluation
+    v: np.ndarray  # (n_terms, n)
+
+
+@dataclass
+class ViscoelasticStepper:
+    """Adaptive exponential-integrator stepping along a drive.
+
+    Parameters
+    ----------
+    model
+        Nondimensional model (grid, operators, units).
+    c0, ck, tauk
+        Instantaneous compliance, Kelvin-Voigt amplitudes and times
+        (model units). ``ck`` empty = elastic body.
+    """
+
+    model: Model
+    c0: float
+    ck: np.ndarray
+    tauk: np.ndarray
+    step_tol: float
+    max_dh0: float
+    newton_tol: float
+    max_iter: int
+    fixed_dh0: float | None = None
+    stats: dict = field(default_factory=lambda: {
+        "n_rejected": 0, "n_newton": 0, "n_continuation_jumps": 0, "n_failed_newton": 0})
+
+    @property
+    def c_inf(self) -> float:
+        return self.c0 + float(self.ck.sum())
+
+    def relaxed(self, h0: float) -> _State:
+        """Fully relaxed equilibrium at h0 (static solution with c_inf)."""
+        n = self.model.n
+        problem = StepProblem(self.model, self.c_inf, np.zeros(n))
+        ev, info = newton(problem, np.zeros(n), h0, tol=self.newton_tol, max_iter=self.max_iter)
+        return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
+
+    def _problem(self, state: _State, dt: float) -> tuple[StepProblem, tuple]:
+        if len(self.ck) == 0:
+            return StepProblem(self.model, self.c0, np.zeros(self.model.n)), ()
+        x = dt / self.tauk
+        e = np.exp(-x)
+        phi = -np.expm1(-x) / x
+        c_eff = self.c0 + float(self.ck @ (1 - phi))
+        hist = e[:, None] * state.v + (self.ck * (phi - e))[:, None] * state.ev.q[None, :]
+        return StepProblem(self.model, c_eff, -hist.sum(axis=0)), (e, phi, hist)
+
+    def _advance(self, state: _State, coeffs: tuple, ev: Evaluation, t: float) -> _State:
+        if not coeffs:
+            return _State(t, ev, state.v)
+        e, phi, hist = coeffs
+        v = hist + (self.ck * (1 - phi))[:, None] * ev.q[None, :]
+        return _State(t, ev, v)
+
+    def _jump(self, state: _State, dt: float, h0_next: float):
+        """Carry the state across a fold of the step problem by continuation."""
+        problem, coeffs = self._problem(state, dt)
+        start, _ = newton(problem, state.ev.u, state.ev.h0, tol=self.newton_tol,
+                          max_iter=self.max_iter)
+        sense = 1.0 if h0_next > state.ev.h0 else -1.0
+
+        def passed(point) -> bool:
+            return point.stable and (point.h0 - h0_next) * sense >= 0
+
+        points = trace(problem, start, sense, passed, ds=0.02, ds_max=0.5,
+                       dh0_max=abs(h0_next - state.ev.h0) + 0.5, du_max=0.5,
+                       tol=self.newton_tol)
+        a, b = points[-2].ev, points[-1].ev
+        w = (h0_next - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
+        ev, info = newton(problem, a.u + w * (b.u - a.u), h0_next, tol=self.newton_tol,
+                          max_iter=self.max_iter)
+        self.stats["n_continuation_jumps"] += 1
+        return problem, coeffs, ev, info
+
+    def run(
+        self,
+        h0_of_t: Callable[[float], float],
+        rate_of_t: Callable[[float], float],
+        breaks: np.ndarray,
+        corners: np.ndarray,
+        h0_start: float,
+        *,
+        progress: Callable[[float], None] | None = None,
+        to_si_time: float = 1.0,
+        to_si_length: float = 1.0,
+    ) -> list[StepRecord]:
+        """Step from the relaxed state at ``h0_start`` through all ``breaks``.
+
+        ``breaks`` are increasing times that steps must land on (drive
+        corners and profile instants); the last one ends the run. At the
+        ``corners`` h0(t) has a kink, so the extrapolation restarts there.
+        ``rate_of_t(t)`` is dh0/dt on the segment starting at t.
+        """
+        state = self.relaxed(h0_start)
+        records = [StepRecord(0.0, state.ev, 0, 0.0, 0.0)]
+        t_end = float(breaks[-1])
+        dh0_cap = self.fixed_dh0 or self.max_dh0
+        rate = abs(rate_of_t(0.0))
+        dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
+        prev_u = prev_dt = None
+        k_break = 0
+        while state.t < t_end * (1 - 1e-14):
+            while breaks[k_break] <= state.t * (1 + 1e-14):
+                k_break += 1
+            t_break = float(breaks[k_break])
+            rate = abs(rate_of_t(state.t))
+            if self.fixed_dh0 is not None and rate > 0:
+                dt = self.fixed_dh0 / rate
+            elif rate > 0:
+                dt = min(dt, dh0_cap / rate)
+            if t_break - state.t < 1.2 * dt:
+                dt = t_break - state.t  # land on the break, no sliver before it
+            t_new = state.t + dt
+            h0_new = float(h0_of_t(t_new))
+            guess = state.ev.u
+            if prev_u is not None:
+                guess = guess + (dt / prev_dt) * (state.ev.u - prev_u)
+            problem, coeffs = self._problem(state, dt)
+            jumped = False
+            try:
+                ev, info = newton(problem, guess, h0_new, tol=self.newton_tol,
+                                  max_iter=self.max_iter)
+                if info["det_sign"] < 0:
+                    raise NewtonFailure("converged to an unstable equilibrium")
+            except NewtonFailure as exc:
+                self.stats["n_failed_newton"] += 1
+                if dt * rate > 1e-6 and self.fixed_dh0 is None:
+                    dt *= 0.25
+                    self.stats["n_rejected"] += 1
+                    continue
+                try:
+                    problem, coeffs, ev, info = self._jump(state, dt, h0_new)
+                    jumped = True
+                except NewtonFailure as exc2:
+                    raise SolverError(
+                        f"the step problem has no stable solution ({exc}); crossing by "
+                        f"continuation failed too ({exc2})",
+                        t=state.t * to_si_time, h0=state.ev.h0 * to_si_length,
+                    ) from None
+            self.stats["n_newton"] += info["iterations"]
+            err = float(np.abs(ev.u - guess).max()) if prev_u is not None else 0.0
+            adaptive = self.fixed_dh0 is None
+            if adaptive and prev_u is not None and not jumped and err > 4 * self.step_tol:
+                self.stats["n_rejected"] += 1
+                dt *= max(0.2, 0.9 * math.sqrt(self.step_tol / err))
+                continue
+            new_state = self._advance(state, coeffs, ev, t_new)
+            records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
+            at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
+            restart = at_corner or jumped
+            prev_u, prev_dt = (None, None) if restart else (state.ev.u, dt)
+            state = new_state
+            if progress is not None:
+                progress(state.t / t_end)
+            if adaptive:
+                grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(self.step_tol / err)))
+                dt = dt * (0.5 if restart else grow)
+        return records
