@@ -127,11 +127,14 @@ class VanDerWaals:
         hard-core region (``h < z0 * 3^(1/6)``) where the repulsion stiffens.
         """
         h = np.asarray(gap, dtype=float)
-        x6 = (self.z0 / h) ** 6
+        # products instead of powers: this sits in the solvers' inner loops
+        inv = 1.0 / h
+        inv3 = inv * inv * inv
+        z3 = self.z0 * self.z0 * self.z0
+        x6 = (z3 * inv3) * (z3 * inv3)
         c = self.hamaker / (6.0 * math.pi)
-        inv_h3 = 1.0 / h**3
-        p = c * inv_h3 * (x6 - 1.0)
-        dp = c * inv_h3 / h * (3.0 - 9.0 * x6)
+        p = c * inv3 * (x6 - 1.0)
+        dp = c * inv3 * inv * (3.0 - 9.0 * x6)
         return p, dp
 
     def energy(self, h: ArrayLike) -> NDArray:

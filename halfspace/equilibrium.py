@@ -24,12 +24,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import get_lapack_funcs, lu_factor
 
 from forces import VanDerWaals
 from halfspace.model import Model
 
-__all__ = ["Evaluation", "NewtonFailure", "StepProblem", "newton", "unit_law"]
+__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "newton", "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
 unit_law = VanDerWaals(hamaker=6.0 * math.pi, z0=1.0)
@@ -63,9 +63,9 @@ class StepProblem:
     def evaluate(self, u: np.ndarray, h0: float) -> Evaluation:
         m = self.model
         gap = h0 + 0.5 * m.r**2 - u
-        p, _ = unit_law.traction(gap)
         tail_gap = h0 + 0.5 * m.s_tail**2 - u[-1] * m.r[-1] / m.s_tail
-        p_tail, _ = unit_law.traction(tail_gap)
+        p_all, _ = unit_law.traction(np.concatenate((gap, tail_gap)))
+        p, p_tail = p_all[: m.n], p_all[m.n :]
         q = m.G @ p + m.T_tail @ p_tail
         force = float(m.weights @ p + m.w_tail @ p_tail)
         residual = u - self.u_hist + self.compliance * q
@@ -85,6 +85,17 @@ class StepProblem:
         return J, dF_dh0
 
 
+_getrs = get_lapack_funcs("getrs", dtype=np.float64)
+
+
+def lu_solve(lu_piv: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
+    """Solve with an LU from ``lu_factor`` (direct LAPACK call: no checks)."""
+    x, info = _getrs(lu_piv[0], lu_piv[1], b)
+    if info != 0:
+        raise NewtonFailure(f"LAPACK getrs failed (info = {info})")
+    return x
+
+
 def det_sign(lu_piv: tuple[np.ndarray, np.ndarray]) -> int:
     """Sign of the determinant from an LU factorization."""
     lu, piv = lu_piv
@@ -101,6 +112,29 @@ def max_step_fraction(gap: np.ndarray, du: np.ndarray, shrink: float = 0.7) -> f
     return float(min(1.0, np.min(shrink * gap[closing] / du[closing])))
 
 
+class FactorCache:
+    """The most recent Jacobian factorization, reused across solves.
+
+    A numerics cache, not physical state: reusing a slightly outdated LU
+    turns Newton into a chord iteration (linear convergence, but each
+    iteration costs O(N^2) instead of O(N^3)); :func:`newton` falls back
+    to fresh factorizations as soon as the contraction is poor.
+    """
+
+    def __init__(self) -> None:
+        self.lu: tuple[np.ndarray, np.ndarray] | None = None
+        self.n_factorizations = 0
+
+    def factor(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.lu = lu_factor(J, check_finite=False)
+        self.n_factorizations += 1
+        return self.lu
+
+
+#: the Jacobian is refreshed when an update shrinks by less than this factor
+CHORD_CONTRACTION = 0.5
+
+
 def newton(
     problem: StepProblem,
     u: np.ndarray,
@@ -108,38 +142,63 @@ def newton(
     *,
     tol: float,
     max_iter: int,
+    cache: FactorCache | None = None,
 ) -> tuple[Evaluation, dict]:
     """Damped Newton for ``F(u; h0) = 0`` from the guess ``u``.
 
-    Converged when the update is below ``tol`` (in z0). The step is
-    damped so that gaps stay positive and backtracked on ``|F|``.
+    Modified Newton: the factorization in ``cache`` (possibly from an
+    earlier solve) is reused while the updates contract by at least
+    ``CHORD_CONTRACTION``; otherwise the Jacobian is refactored at the
+    current iterate. Steps with a fresh factorization are damped so that
+    gaps stay positive and backtracked on ``max |F|``. Converged when the
+    estimated remaining error is below ``tol`` (in z0).
 
     Returns the final evaluation and info: ``iterations``, ``residual``
-    (max |F|), ``det_sign`` of the Jacobian at the solution.
+    (max |F|), ``det_sign`` of the latest factorization (the Jacobian
+    near the solution; > 0 on stable branches).
 
     Raises
     ------
     NewtonFailure
-        No convergence within ``max_iter`` iterations.
+        No convergence within ``max_iter`` iterations, or the line search
+        failed with a fresh Jacobian.
     """
+    cache = cache if cache is not None else FactorCache()
     ev = problem.evaluate(u, h0)
     norm = np.abs(ev.residual).max()
+    fresh = cache.lu is None
+    if fresh:
+        cache.factor(problem.jacobian(ev)[0])
+    previous = None
     for it in range(1, max_iter + 1):
-        J, _ = problem.jacobian(ev)
-        lu = lu_factor(J, check_finite=False)
-        du = -lu_solve(lu, ev.residual, check_finite=False)
+        du = -lu_solve(cache.lu, ev.residual)
+        size = np.abs(du).max()
         alpha = max_step_fraction(ev.gap, du)
-        for _ in range(30):
-            trial = problem.evaluate(ev.u + alpha * du, h0)
-            trial_norm = np.abs(trial.residual).max()
-            if trial_norm <= (1 - 1e-4 * alpha) * norm or trial_norm < tol:
-                break
-            alpha *= 0.5
-        else:
-            raise NewtonFailure(f"line search failed (|F| = {norm:.3g})")
+        trial = problem.evaluate(ev.u + alpha * du, h0)
+        trial_norm = np.abs(trial.residual).max()
+        poor = previous is not None and size > CHORD_CONTRACTION * previous
+        if not fresh and (poor or alpha < 1.0 or (trial_norm > norm and trial_norm > tol)):
+            cache.factor(problem.jacobian(ev)[0])  # outdated Jacobian: refresh here
+            fresh, previous = True, None
+            continue
+        if fresh:
+            for _ in range(30):
+                if trial_norm <= (1 - 1e-4 * alpha) * norm or trial_norm < tol:
+                    break
+                alpha *= 0.5
+                trial = problem.evaluate(ev.u + alpha * du, h0)
+                trial_norm = np.abs(trial.residual).max()
+            else:
+                raise NewtonFailure(f"line search failed (|F| = {norm:.3g})")
         ev, norm = trial, trial_norm
-        step = alpha * np.abs(du).max()
-        if step < tol and alpha == 1.0 or norm < 1e-3 * tol:
-            # the last factorization is within tol of the solution: its sign holds
-            return ev, {"iterations": it, "residual": float(norm), "det_sign": det_sign(lu)}
+        # remaining error ~ next update: size * ratio for linear convergence
+        ratio = min(size / previous, 0.9) if previous else 0.0
+        remaining = alpha * size * ratio / (1 - ratio) if previous else alpha * size
+        if alpha == 1.0 and remaining < tol or norm < 1e-3 * tol:
+            return ev, {"iterations": it, "residual": float(norm), "det_sign": det_sign(cache.lu)}
+        previous = size if alpha == 1.0 else None
+        fresh = False
+        if alpha < 1.0:  # damped: far from the solution, refresh
+            cache.factor(problem.jacobian(ev)[0])
+            fresh = True
     raise NewtonFailure(f"no convergence in {max_iter} iterations (|F| = {norm:.3g})")

@@ -33,7 +33,14 @@ import numpy as np
 from numpy.polynomial import legendre
 from scipy.special import ellipkm1
 
-__all__ = ["influence_matrix", "interval_integrals", "log_rule", "tail_operator"]
+__all__ = [
+    "area_weights",
+    "element_basis",
+    "influence_matrix",
+    "interval_moments",
+    "log_rule",
+    "tail_operator",
+]
 
 #: Gauss points per interval; the nearest regular interval is one width away,
 #: where 12 points integrate the log to ~1e-15 (Bernstein ellipse rho ~ 5.8).
@@ -80,55 +87,96 @@ def _log_coefficient(r: np.ndarray, s: np.ndarray) -> np.ndarray:
     return 4.0 * s / (r + s) * (1.0 + m1 / 4.0 + 9.0 * m1**2 / 64.0)
 
 
-def interval_integrals(
-    r: np.ndarray, a: np.ndarray, b: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``int_a^b g ds`` and ``int_a^b g (s-a)/(b-a) ds`` with ``g = 4sK/(r+s)``.
+def interval_moments(r: np.ndarray, a: np.ndarray, b: np.ndarray, degree: int = 2) -> np.ndarray:
+    """Moments ``M_k = int_a^b g(s) tau^k ds``, ``tau = (s-a)/(b-a)``, k <= degree.
 
-    ``r``, ``a``, ``b`` broadcast together; ``r`` may coincide with ``a`` or
-    ``b`` (the logarithmic singularity is integrated analytically) but must
-    not lie strictly inside ``(a, b)``.
+    ``g = 4 s K(m)/(r+s)``. ``r``, ``a``, ``b`` broadcast together; ``r`` may
+    coincide with ``a`` or ``b`` (the logarithmic singularity is integrated
+    analytically) but must not lie strictly inside ``(a, b)``. Returns an
+    array of shape ``broadcast_shape + (degree + 1,)``.
     """
     r, a, b = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (r, a, b)))
     t, w = _gauss()
+    powers = t[:, None] ** np.arange(degree + 1)[None, :]  # (n_gauss, degree+1)
     width = b - a
-    i0 = np.empty(r.shape)
-    i1 = np.empty(r.shape)
+    out = np.empty(r.shape + (degree + 1,))
     at_a = (r == a) & (r > 0)
     at_b = (r == b) & (r > 0)
     regular = ~(at_a | at_b)
     if regular.any():
         rr, aa, hh = r[regular, None], a[regular, None], width[regular, None]
         g = _kernel(rr, aa + hh * t) * hh
-        i0[regular] = g @ w
-        i1[regular] = (g * t) @ w
+        out[regular] = (g * w) @ powers
+    tl, wl = log_rule()
     for mask, sign in ((at_a, 1.0), (at_b, -1.0)):
         if not mask.any():
             continue
-        # s = r + sign * h * tau, tau in (0, 1) measures the distance to r
+        # s = r + sign * h * x, x in (0, 1) measures the distance to r
         rr, hh = r[mask, None], width[mask, None]
-        tl, wl = log_rule()
         s_reg = rr + sign * hh * t
-        s_log = rr + sign * hh * tl
         c_reg = _log_coefficient(rr, s_reg)
         smooth = _kernel(rr, s_reg) - c_reg * (-np.log(hh * t))
-        # f(tau) on [0,1]; hat value (s-a)/(b-a) is tau (from a) or 1 - tau (from b)
-        hat_reg = t if sign > 0 else 1.0 - t
-        hat_log = tl if sign > 0 else 1.0 - tl
         f_reg = smooth + c_reg * (-np.log(hh))
-        f_log = _log_coefficient(rr, s_log)
-        i0[mask] = hh[:, 0] * (f_reg @ w + f_log @ wl)
-        i1[mask] = hh[:, 0] * ((f_reg * hat_reg) @ w + (f_log * hat_log) @ wl)
-    return i0, i1
+        f_log = _log_coefficient(rr, rr + sign * hh * tl)
+        # tau = (s - a)/h is x (singular end at a) or 1 - x (at b)
+        tau_reg = t if sign > 0 else 1.0 - t
+        tau_log = tl if sign > 0 else 1.0 - tl
+        p_reg = tau_reg[:, None] ** np.arange(degree + 1)
+        p_log = tau_log[:, None] ** np.arange(degree + 1)
+        out[mask] = hh * ((f_reg * w) @ p_reg + (f_log * wl) @ p_log)
+    return out
 
 
-def influence_matrix(nodes: np.ndarray, *, chunk: int = 256) -> np.ndarray:
-    """Matrix ``G`` with ``q(r_i) = sum_j G_ij p_j`` for hat-function p.
+def _lagrange_on_interval(x: np.ndarray, a: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Coefficients in tau of the quadratic Lagrange basis of nodes ``x``.
+
+    ``x`` (n, 3) element nodes; the interval is ``s = a + h tau``. Returns
+    (n, 3 basis, 3 powers).
+    """
+    coef = np.empty(x.shape[:1] + (3, 3))
+    for i in range(3):
+        j, k = [m for m in range(3) if m != i]
+        da, db = a - x[:, j], a - x[:, k]
+        denom = (x[:, i] - x[:, j]) * (x[:, i] - x[:, k])
+        coef[:, i, 0] = da * db / denom
+        coef[:, i, 1] = h * (da + db) / denom
+        coef[:, i, 2] = h * h / denom
+    return coef
+
+
+def element_basis(nodes: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval: the global node indices and tau-polynomial coefficients.
+
+    Order 1: hat functions, two per interval. Order 2: quadratic Lagrange
+    elements on consecutive interval pairs (needs an odd node count),
+    three per interval. Returns ``(index (n_int, k), coef (n_int, k, 3))``.
+    """
+    a, b = nodes[:-1], nodes[1:]
+    h = b - a
+    n_int = len(a)
+    if order == 1:
+        index = np.stack([np.arange(n_int), np.arange(1, n_int + 1)], axis=1)
+        coef = np.zeros((n_int, 2, 3))
+        coef[:, 0, :2] = [1.0, -1.0]
+        coef[:, 1, 1] = 1.0
+        return index, coef
+    if order != 2 or len(nodes) % 2 == 0:
+        raise ValueError("order must be 1, or 2 with an odd number of nodes")
+    first = 2 * (np.arange(n_int) // 2)  # first node of the element of each interval
+    index = first[:, None] + np.arange(3)[None, :]
+    return index, _lagrange_on_interval(nodes[index], a, h)
+
+
+def influence_matrix(nodes: np.ndarray, *, order: int = 2, chunk: int = 128) -> np.ndarray:
+    """Matrix ``G`` with ``q(r_i) = sum_j G_ij p_j`` for nodal pressures.
 
     Parameters
     ----------
     nodes
         Increasing radii starting at 0 (any length unit; G has that unit).
+    order
+        Pressure interpolation: 1 (piecewise linear) or 2 (piecewise
+        quadratic on node pairs; odd node count).
     chunk
         Rows computed at once (bounds the memory of the vectorized pass).
     """
@@ -136,14 +184,32 @@ def influence_matrix(nodes: np.ndarray, *, chunk: int = 256) -> np.ndarray:
     if nodes[0] != 0.0 or np.any(np.diff(nodes) <= 0):
         raise ValueError("nodes must start at 0 and increase strictly")
     n = len(nodes)
-    a, b = nodes[:-1], nodes[1:]
+    index, coef = element_basis(nodes, order)
     G = np.zeros((n, n))
     for start in range(0, n, chunk):
         rows = np.arange(start, min(n, start + chunk))
-        i0, i1 = interval_integrals(nodes[rows, None], a[None, :], b[None, :])
-        G[rows, :-1] += i0 - i1  # left hat of each interval
-        G[rows, 1:] += i1  # right hat
+        mom = interval_moments(nodes[rows, None], nodes[None, :-1], nodes[None, 1:])
+        contrib = np.einsum("rip,ikp->rik", mom, coef)  # (rows, interval, basis)
+        block = np.zeros((len(rows), n))
+        for k in range(index.shape[1]):
+            np.add.at(block.T, index[:, k], contrib[:, :, k].T)
+        G[rows] = block
     return G
+
+
+def area_weights(nodes: np.ndarray, order: int = 2) -> np.ndarray:
+    """``w_i = 2 pi int phi_i(r) r dr``: the force is ``F = w @ p``."""
+    t, w = _gauss()
+    index, coef = element_basis(nodes, order)
+    a, h = nodes[:-1], np.diff(nodes)
+    s = a[:, None] + h[:, None] * t[None, :]  # (n_int, n_gauss)
+    powers = t[:, None] ** np.arange(3)[None, :]
+    basis = np.einsum("ikp,gp->ikg", coef, powers)  # (n_int, k, n_gauss)
+    local = np.einsum("ikg,ig,g->ik", basis, s * h[:, None], w) * 2 * np.pi
+    out = np.zeros(len(nodes))
+    for k in range(index.shape[1]):
+        np.add.at(out, index[:, k], local[:, k])
+    return out
 
 
 def tail_operator(

@@ -11,7 +11,9 @@ Unit system (all solvers in :mod:`halfspace` work in it):
 - forces in ``P ell^2`` and time in the shortest creep time (or 1 s for
   an elastic body).
 
-The grid is uniform (published algorithm) or graded: uniform spacing
+Nodal pressures are interpolated piecewise quadratically on node pairs
+(``numerics.pressure_order = 2``, error O(dr^4) for smooth pressure) or
+linearly (order 1, O(dr^2)). The grid is uniform (published algorithm) or graded: uniform spacing
 ``dr`` up to ``r_fine`` (beyond the largest expected contact radius),
 then geometrically growing spacing up to ``r_max`` where the undeformed
 gap exceeds 200 z0. Pressure beyond ``r_max`` is integrated analytically
@@ -28,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from halfspace.kernel import influence_matrix, tail_operator
+from halfspace.kernel import area_weights, influence_matrix, tail_operator
 from vecontact.case import Case
 from vecontact.errors import CaseError
 
@@ -69,28 +71,18 @@ def radial_grid(
     n_fine = max(2, int(math.ceil(r_fine / dr)))
     nodes = list(dr * np.arange(n_fine + 1))
     h = dr
-    while nodes[-1] < r_max:
+    while nodes[-1] < r_max or len(nodes) % 2 == 0:  # odd count: quadratic elements
         h *= growth
         nodes.append(nodes[-1] + h)
     return np.array(nodes)
 
 
 @functools.lru_cache(maxsize=8)
-def _operators(nodes_bytes: bytes) -> tuple[np.ndarray, ...]:
+def _operators(nodes_bytes: bytes, order: int) -> tuple[np.ndarray, ...]:
     nodes = np.frombuffer(nodes_bytes)
-    G = influence_matrix(nodes)
+    G = influence_matrix(nodes, order=order)
     s_tail, T, w_tail = tail_operator(nodes)
-    return G, _hat_area_weights(nodes), s_tail, T, w_tail
-
-
-def _hat_area_weights(nodes: np.ndarray) -> np.ndarray:
-    """``w_i = 2 pi int phi_i r dr`` (exact for hat functions)."""
-    a, b = nodes[:-1], nodes[1:]
-    h = b - a
-    w = np.zeros_like(nodes)
-    w[:-1] += h * (2 * a + b) / 6
-    w[1:] += h * (a + 2 * b) / 6
-    return 2 * math.pi * w
+    return G, area_weights(nodes, order), s_tail, T, w_tail
 
 
 @dataclass(frozen=True)
@@ -134,6 +126,7 @@ class Model:
             "dr_min_m": float(dr.min() * self.ell),
             "dr_max_m": float(dr.max() * self.ell),
             "r_max_m": float(self.r[-1] * self.ell),
+            "pressure_order": self.case.numerics.pressure_order,
         }
 
 
@@ -158,13 +151,15 @@ def build_model(case: Case) -> Model:
     if uniform:
         dr = num.dr if num.dr is not None else 6e-9
         n_points = num.n_points if num.n_points is not None else 300
+        if num.pressure_order == 2 and n_points % 2 == 0:
+            n_points += 1  # quadratic elements need an odd node count
         if num.r_max is not None or num.r_fine is not None:
             raise CaseError("numerics.r_max", "a uniform grid is set by dr and n_points only")
     else:
         if num.n_points is not None:
             raise CaseError("numerics.n_points", "is for grid = 'uniform'; a graded grid uses dr")
         r_fine_auto, r_max_auto = _default_extent(case)
-        dr = num.dr if num.dr is not None else ell / 25
+        dr = num.dr if num.dr is not None else ell / 12
         r_fine = num.r_fine if num.r_fine is not None else r_fine_auto
         r_max = num.r_max if num.r_max is not None else max(r_max_auto, r_fine)
         n_points = None
@@ -181,7 +176,8 @@ def build_model(case: Case) -> Model:
                             growth=num.growth)
     if len(nodes) > 20000:
         raise CaseError("numerics.dr", f"gives {len(nodes)} grid points (> 20000); increase it")
-    G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes())
+    G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes(),
+                                               num.pressure_order)
     taus = case.material.taus
     return Model(
         case=case, z0=z0, ell=ell, pressure_unit=P,

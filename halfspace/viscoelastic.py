@@ -34,13 +34,39 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from halfspace.continuation import trace
-from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
+from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
 from vecontact.errors import SolverError
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
 
 log = logging.getLogger(__name__)
+
+
+def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
+    out = np.zeros_like(us[0])
+    for i, (ti, ui) in enumerate(zip(ts, us, strict=True)):
+        weight = 1.0
+        for j, tj in enumerate(ts):
+            if j != i:
+                weight *= (t - tj) / (ti - tj)
+        out = out + weight * ui
+    return out
+
+
+def _predict(past: list[tuple[float, np.ndarray]], t: float):
+    """Newton guess (quadratic extrapolation) and the linear extrapolation.
+
+    The linear one measures the step error: ``|u - linear| = O(dt^2 u'')``
+    tracks the curvature that the exponential integrator's linear-in-time
+    ``q`` assumption misses. ``None`` when there is no history.
+    """
+    ts = [p[0] for p in past]
+    us = [p[1] for p in past]
+    if len(past) == 1:
+        return us[0], None
+    linear = _lagrange(ts[-2:], us[-2:], t)
+    return (_lagrange(ts[-3:], us[-3:], t) if len(past) >= 3 else linear), linear
 
 
 @dataclass(frozen=True)
@@ -160,8 +186,9 @@ class ViscoelasticStepper:
         dh0_cap = self.fixed_dh0 or self.max_dh0
         rate = abs(rate_of_t(0.0))
         dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
-        prev_u = prev_dt = None
+        past: list[tuple[float, np.ndarray]] = []  # (t, u) since the last corner
         k_break = 0
+        cache = FactorCache()
         while state.t < t_end * (1 - 1e-14):
             while breaks[k_break] <= state.t * (1 + 1e-14):
                 k_break += 1
@@ -175,14 +202,12 @@ class ViscoelasticStepper:
                 dt = t_break - state.t  # land on the break, no sliver before it
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
-            guess = state.ev.u
-            if prev_u is not None:
-                guess = guess + (dt / prev_dt) * (state.ev.u - prev_u)
+            guess, linear = _predict(past + [(state.t, state.ev.u)], t_new)
             problem, coeffs = self._problem(state, dt)
             jumped = False
             try:
                 ev, info = newton(problem, guess, h0_new, tol=self.newton_tol,
-                                  max_iter=self.max_iter)
+                                  max_iter=self.max_iter, cache=cache)
                 if info["det_sign"] < 0:
                     raise NewtonFailure("converged to an unstable equilibrium")
             except NewtonFailure as exc:
@@ -194,6 +219,7 @@ class ViscoelasticStepper:
                 try:
                     problem, coeffs, ev, info = self._jump(state, dt, h0_new)
                     jumped = True
+                    cache.lu = None
                 except NewtonFailure as exc2:
                     raise SolverError(
                         f"the step problem has no stable solution ({exc}); crossing by "
@@ -201,9 +227,9 @@ class ViscoelasticStepper:
                         t=state.t * to_si_time, h0=state.ev.h0 * to_si_length,
                     ) from None
             self.stats["n_newton"] += info["iterations"]
-            err = float(np.abs(ev.u - guess).max()) if prev_u is not None else 0.0
+            err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
             adaptive = self.fixed_dh0 is None
-            if adaptive and prev_u is not None and not jumped and err > 4 * self.step_tol:
+            if adaptive and linear is not None and not jumped and err > 4 * self.step_tol:
                 self.stats["n_rejected"] += 1
                 dt *= max(0.2, 0.9 * math.sqrt(self.step_tol / err))
                 continue
@@ -211,11 +237,12 @@ class ViscoelasticStepper:
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             restart = at_corner or jumped
-            prev_u, prev_dt = (None, None) if restart else (state.ev.u, dt)
+            past = [] if restart else (past + [(state.t, state.ev.u)])[-2:]
             state = new_state
             if progress is not None:
                 progress(state.t / t_end)
             if adaptive:
                 grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(self.step_tol / err)))
                 dt = dt * (0.5 if restart else grow)
+        self.stats["n_factorizations"] = cache.n_factorizations
         return records

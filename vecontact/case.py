@@ -311,10 +311,11 @@ class Numerics:
     r_fine: float | None = None  #: m, extent of the fine zone (graded)
     r_max: float | None = None  #: m, grid extent
     growth: float = 1.1  # graded grid: spacing ratio beyond r_fine
+    pressure_order: int = 2  # nodal pressure interpolation: 1 linear, 2 quadratic
     step_tol: float = 2e-12  #: m, local error tolerance of adaptive steps
     max_drive_step: float = 0.5e-9  #: m
     drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
-    newton_tol: float = 1e-10  # relative to z0
+    newton_tol: float = 1e-7  # relative to z0
     max_iterations: int = 60
     picard_mixing: float = 0.1  # largest Picard mixing parameter
     picard_min_iterations: int = 20
@@ -356,30 +357,59 @@ class Numerics:
             )
         if not isinstance(self.trace_unstable, bool):
             raise CaseError("numerics.trace_unstable", "must be true or false")
+        if self.pressure_order not in (1, 2) or isinstance(self.pressure_order, bool):
+            raise CaseError("numerics.pressure_order", f"must be 1 or 2; got {self.pressure_order!r}")
 
 
 @dataclass(frozen=True)
 class FemSettings:
-    """Settings of the finite-element model (``[fem]``), SI. See README."""
+    """Settings of the finite-element model (``[fem]``), SI. See README.
+
+    ``None`` means "chosen automatically from the case".
+    """
 
     poisson: float = 0.3
     counterface: str = "flat"  # flat (rigid) | sphere (identical sphere, mirror symmetry)
-    relaxation: str = "proportional"  # proportional | shear
-    holder: str = "equator"  # where the rigid holder grips the sphere
-    pole_element_size: float = 1e-9  #: m
+    relaxation: str = "proportional"  # proportional | shear (bulk modulus does not relax)
+    holder: str = "equator"  # rigid frictionless plate at the equatorial plane
+    pole_element_size: float = 1e-9  #: m, element edge at the pole and over fine_radius
+    fine_radius: float | None = None  #: m, surface zone kept at pole_element_size
+    growth: float = 0.25  # size-field slope: element size grows by this per m of distance
     max_element_size: float | None = None  #: m, default R_s / 20
+    refinements: int = 0  # uniform refinements of the graded mesh
     sphere_radius: float | None = None  #: m, default from the geometry
+    method: str = "condensed"  # condensed (fast) | newton (plain full Newton)
+    gap_tol: float = 0.1  # largest relative change of a surface gap per step
+    max_drive_step: float = 0.5e-9  #: m of h0 per step
+    newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
+    max_iterations: int = 60
+    surface_order: int = 8  # Gauss order on surface facets
+
+    METHODS = ("condensed", "newton")
 
     def __post_init__(self) -> None:
-        nu = _number("fem.poisson", self.poisson, "a number in [0, 0.5)")
+        nu = _number("fem.poisson", self.poisson)
         if not 0.0 <= nu < 0.5:
             raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
         _choice("fem.counterface", self.counterface, ("flat", "sphere"))
         _choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
-        _choice("fem.holder", self.holder, ("equator", "cap"))
-        _positive("fem.pole_element_size", self.pole_element_size)
-        _optional_positive("fem.max_element_size", self.max_element_size)
-        _optional_positive("fem.sphere_radius", self.sphere_radius)
+        _choice("fem.holder", self.holder, ("equator",))
+        _choice("fem.method", self.method, self.METHODS)
+        for key in ("pole_element_size", "max_drive_step", "newton_tol"):
+            _positive(f"fem.{key}", getattr(self, key))
+        for key in ("fine_radius", "max_element_size", "sphere_radius"):
+            _optional_positive(f"fem.{key}", getattr(self, key))
+        g = _number("fem.growth", self.growth)
+        if not 0.02 <= g <= 1.0:
+            raise CaseError("fem.growth", f"must be in [0.02, 1]; got {g:g}")
+        t = _number("fem.gap_tol", self.gap_tol)
+        if not 0.0 < t <= 1.0:
+            raise CaseError("fem.gap_tol", f"must be in (0, 1]; got {t:g}")
+        for key, lo, hi in (("refinements", 0, 3), ("max_iterations", 1, 10000),
+                            ("surface_order", 2, 20)):
+            v = getattr(self, key)
+            if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+                raise CaseError(f"fem.{key}", f"must be an integer in [{lo}, {hi}]; got {v!r}")
 
 
 def _check_keys(section: str, d: Any, allowed: tuple[str, ...]) -> None:
