@@ -90,14 +90,15 @@ def picard_case(case: Case) -> Case:
     return case.with_overrides(over) if over else case
 
 
-def step_times(case: Case) -> np.ndarray:
+def step_times(case: Case, step: float | None = None) -> np.ndarray:
     """Fixed step times (s): each drive segment cut into equal steps.
 
     A moving segment gets ``ceil(|dh0| / drive_step)`` steps; a hold
     gets steps of ``drive_step / max |h0dot|``. Every corner is a step.
+    ``step`` (m) defaults to ``numerics.drive_step``.
     """
     tk, hk = case.drive.knots()
-    step = case.numerics.drive_step
+    step = case.numerics.drive_step if step is None else step
     rates = np.abs(np.diff(hk) / np.diff(tk))
     dt_hold = step / rates.max()
     out = [tk[:1]]

@@ -37,7 +37,7 @@ __all__ = ["STATIC_TOL_CENTER", "STATIC_TOL_MEAN", "picard_static_path", "relaxe
 #: m: converged when the central deformation changes by less than this ...
 STATIC_TOL_CENTER = 1e-15
 #: m: ... and the grid-averaged deformation by less than this
-STATIC_TOL_MEAN = 1e-12
+STATIC_TOL_MEAN = 1e-15
 
 
 def static_picard(
@@ -65,15 +65,24 @@ def static_picard(
         prev, ev, r = r, trial, r_new
     raise SolverError(
         f"static Picard iteration did not converge in {num.picard_max_iterations} "
-        f"iterations (update {np.abs(r).max():.3g} z0, mixing {mix:.3g})", h0=h0,
+        f"iterations (update {np.abs(r).max():.3g} z0, mixing {mix:.3g})",
     )
 
 
 def relaxed_state(model: Model, compliance: float, h0: float, num: Numerics):
-    """Static solution at ``h0`` from the undeformed shape (model units)."""
+    """Static solution at ``h0`` from the undeformed shape (model units).
+
+    Raises
+    ------
+    SolverError
+        No convergence (located at t = 0 and this h0).
+    """
     problem = StepProblem(model, compliance, np.zeros(model.n))
     tol = (STATIC_TOL_CENTER / model.z0, STATIC_TOL_MEAN / model.z0)
-    ev, it, _ = static_picard(problem, np.zeros(model.n), h0, num, tol, num.picard_mixing)
+    try:
+        ev, it, _ = static_picard(problem, np.zeros(model.n), h0, num, tol, num.picard_mixing)
+    except SolverError as exc:
+        raise SolverError(f"relaxed start: {exc.reason}", t=0.0, h0=h0 * model.z0) from None
     return ev, it
 
 
