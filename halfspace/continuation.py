@@ -21,12 +21,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor
 
 from halfspace.equilibrium import (
+    CHORD_CONTRACTION,
     Evaluation,
     NewtonFailure,
     StepProblem,
+    lu_solve,
     max_step_fraction,
 )
 
@@ -66,31 +68,44 @@ def _normalize(z: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _tangent(problem: StepProblem, ev: Evaluation, t_u: np.ndarray, t_h: float):
-    A = _bordered(problem, ev, t_u, t_h)
+    """Unit tangent at ``ev`` oriented along ``t``; also the bordered LU.
+
+    The LU of the bordered matrix at this point is returned for reuse as
+    the (chord) corrector matrix of the next point.
+    """
+    lu = lu_factor(_bordered(problem, ev, t_u, t_h), check_finite=False)
     rhs = np.zeros(len(t_u) + 1)
     rhs[-1] = 1.0
-    z = np.linalg.solve(A, rhs)
-    new_u, new_h = _normalize(z)
+    new_u, new_h = _normalize(lu_solve(lu, rhs))
     if new_u @ t_u / len(t_u) + new_h * t_h < 0:
         new_u, new_h = -new_u, -new_h
-    return new_u, new_h
+    return new_u, new_h, lu
 
 
-def _correct(problem, u_pred, h_pred, t_u, t_h, *, tol, max_iter):
-    """Newton on [F = 0, <t, x - x_pred> = 0] from the predictor."""
+def _correct(problem, u_pred, h_pred, t_u, t_h, lu, *, tol, max_iter):
+    """Newton on [F = 0, <t, x - x_pred> = 0] from the predictor.
+
+    Starts as a chord iteration with ``lu`` (the bordered matrix at the
+    previous point) and refactors when the contraction is poor.
+    """
     u, h0 = u_pred.copy(), h_pred
     n = len(u)
+    previous = None
     for it in range(1, max_iter + 1):
         ev = problem.evaluate(u, h0)
         g = (t_u @ (u - u_pred)) / n + t_h * (h0 - h_pred)
-        A = _bordered(problem, ev, t_u, t_h)
-        dz = -lu_solve(lu_factor(A, check_finite=False), np.append(ev.residual, g),
-                       check_finite=False)
+        dz = -lu_solve(lu, np.append(ev.residual, g))
+        size = np.abs(dz).max()
+        if previous is not None and size > CHORD_CONTRACTION * previous:
+            lu = lu_factor(_bordered(problem, ev, t_u, t_h), check_finite=False)
+            dz = -lu_solve(lu, np.append(ev.residual, g))
+            size = None
         alpha = max_step_fraction(ev.gap, dz[:n] - dz[n])
         u = u + alpha * dz[:n]
         h0 = h0 + alpha * dz[n]
         if alpha == 1.0 and np.abs(dz).max() < tol:
             return problem.evaluate(u, h0), it
+        previous = size if alpha == 1.0 else None
     raise NewtonFailure("continuation corrector did not converge")
 
 
@@ -105,7 +120,9 @@ def trace(
     dh0_max: float,
     du_max: float,
     tol: float,
-    max_iter: int = 12,
+    dforce_max: float = np.inf,
+    force_scale: float = 1.0,
+    max_iter: int = 25,
     max_points: int = 20000,
     ds_min: float = 1e-9,
 ) -> list[CurvePoint]:
@@ -113,19 +130,21 @@ def trace(
 
     ``direction`` (+1 or -1) is the initial sense of h0. Step control:
     the arclength grows after easy corrections and shrinks when the
-    corrector fails or when h0 or any u change by more than ``dh0_max``
-    or ``du_max`` (model units).
+    corrector fails or when h0, any u or the force change by more than
+    ``dh0_max``, ``du_max`` or ``dforce_max (1 + |F| / force_scale)``
+    (model units).
     """
     n = problem.model.n
-    t_u, t_h = _tangent(problem, start, np.zeros(n), float(direction))
+    t_u, t_h, lu = _tangent(problem, start, np.zeros(n), float(direction))
     points = [CurvePoint(start, t_u, t_h, True, 0)]
     while len(points) < max_points:
         cur = points[-1]
         try:
-            ev, its = _correct(problem, cur.ev.u + ds * t_u, cur.h0 + ds * t_h, t_u, t_h,
+            ev, its = _correct(problem, cur.ev.u + ds * t_u, cur.h0 + ds * t_h, t_u, t_h, lu,
                                tol=tol, max_iter=max_iter)
             too_far = (abs(ev.h0 - cur.h0) > dh0_max
-                       or np.abs(ev.u - cur.ev.u).max() > du_max)
+                       or np.abs(ev.u - cur.ev.u).max() > du_max
+                       or abs(ev.force - cur.ev.force) > dforce_max * (1 + abs(cur.ev.force) / force_scale))
         except NewtonFailure:
             too_far, its = True, max_iter
         if too_far:
@@ -133,13 +152,12 @@ def trace(
             if ds < ds_min:
                 raise NewtonFailure(f"continuation step underflow near h0 = {cur.h0:.6g} z0")
             continue
-        new_u, new_h = _tangent(problem, ev, t_u, t_h)
+        new_u, new_h, lu = _tangent(problem, ev, t_u, t_h)
         point = CurvePoint(ev, new_u, new_h, bool(new_h * direction > 0), its)
         points.append(point)
         t_u, t_h = new_u, new_h
         if stop(point):
             return points
-        if its <= 3:
-            ds = min(ds * 1.6, ds_max)
+        if its <= 6:
+            ds = min(ds * 1.5, ds_max)
     raise NewtonFailure(f"continuation exceeded {max_points} points")
-

@@ -12,8 +12,9 @@ Unit system (all solvers in :mod:`halfspace` work in it):
   an elastic body).
 
 Nodal pressures are interpolated piecewise quadratically on node pairs
-(``numerics.pressure_order = 2``, error O(dr^4) for smooth pressure) or
-linearly (order 1, O(dr^2)). The grid is uniform (published algorithm) or graded: uniform spacing
+(``pressure_order = 2``, error O(dr^4) for smooth pressure) or linearly
+(order 1, O(dr^2)); :func:`discretization` picks order and spacing.
+The grid is uniform (published algorithm) or graded: uniform spacing
 ``dr`` up to ``r_fine`` (beyond the largest expected contact radius),
 then geometrically growing spacing up to ``r_max`` where the undeformed
 gap exceeds 200 z0. Pressure beyond ``r_max`` is integrated analytically
@@ -34,7 +35,14 @@ from halfspace.kernel import area_weights, influence_matrix, tail_operator
 from vecontact.case import Case
 from vecontact.errors import CaseError
 
-__all__ = ["Model", "build_model", "radial_grid", "jkr_contact_radius"]
+__all__ = [
+    "Model",
+    "build_model",
+    "discretization",
+    "edge_zone_width",
+    "jkr_contact_radius",
+    "radial_grid",
+]
 
 #: undeformed gap (in z0) at the grid edge at the closest approach
 EDGE_GAP = 200.0
@@ -71,7 +79,7 @@ def radial_grid(
     n_fine = max(2, int(math.ceil(r_fine / dr)))
     nodes = list(dr * np.arange(n_fine + 1))
     h = dr
-    while nodes[-1] < r_max or len(nodes) % 2 == 0:  # odd count: quadratic elements
+    while nodes[-1] < r_max or len(nodes) % 2 == 0:  # odd count for quadratic elements
         h *= growth
         nodes.append(nodes[-1] + h)
     return np.array(nodes)
@@ -101,6 +109,7 @@ class Model:
     s_tail: np.ndarray  # tail quadrature radii (in ell)
     T_tail: np.ndarray  # tail operator
     w_tail: np.ndarray  # tail area weights 2 pi s ds (in ell^2)
+    order: int = 2  # pressure interpolation order
 
     @property
     def n(self) -> int:
@@ -126,7 +135,7 @@ class Model:
             "dr_min_m": float(dr.min() * self.ell),
             "dr_max_m": float(dr.max() * self.ell),
             "r_max_m": float(self.r[-1] * self.ell),
-            "pressure_order": self.case.numerics.pressure_order,
+            "pressure_order": self.order,
         }
 
 
@@ -141,17 +150,64 @@ def _default_extent(case: Case) -> tuple[float, float]:
     return r_fine, max(r_max, 1.2 * r_fine)
 
 
+def edge_zone_width(modulus: float, z0: float, work: float) -> float:
+    """Width (m) of the adhesive zone at a contact edge of modulus E (Pa).
+
+    Where the crack-tip opening ``sqrt(32 gamma x / (pi E*))`` (E* = E/2)
+    reaches z0: ``x = (pi / 64) E z0^2 / gamma``. The radial grid must
+    resolve it, or the contact edge sticks at grid nodes ("lattice
+    trapping": spurious small jumps of the static curve).
+    """
+    return math.pi / 64 * modulus * z0**2 / work
+
+
+#: dimensionless drive speed ``speed * tau_max / x_edge(E_inf)`` above which
+#: the contact edge moves too fast to relax (so it is resolved like E_0)
+FAST_EDGE = 0.5
+
+
+def discretization(case: Case) -> tuple[int, float]:
+    """Pressure order and finest spacing dr (m) for the case (auto rules).
+
+    Fast drives (the edge cannot relax): quadratic pressure with ``dr =
+    min(sqrt(R z0)/12, 0.4 x_edge(E_0))``. Slow, static or elastic
+    (relaxed edge, which quadratic interpolation of the steep edge
+    pressure traps at nodes): linear pressure with ``dr = min(sqrt(R
+    z0)/25, 1.8 x_edge(E_inf))``. Measured on MODEL.md case 3 (pull-off vs
+    a 4x finer grid): 0.07 % at 1 um/s, 0.02 % static, 0.24 % at 0.1 um/s.
+    """
+    num, mat = case.numerics, case.material
+    z0, gamma = case.forces.z0, case.work_of_adhesion
+    ell = math.sqrt(case.radius * z0)
+    x_relaxed = edge_zone_width(mat.E_inf, z0, gamma)
+    speed = 0.0
+    if not (case.drive.is_static or mat.is_elastic):
+        _, hk = case.drive.knots()
+        tk, _ = case.drive.knots()
+        speed = float(np.max(np.abs(np.diff(hk) / np.diff(tk))))
+    fast = speed * (mat.taus.max() if len(mat.taus) else 0.0) >= FAST_EDGE * x_relaxed
+    if num.grid == "uniform":
+        order = num.pressure_order or 1
+        return order, num.dr if num.dr is not None else 6e-9
+    order = num.pressure_order or (2 if fast else 1)
+    if num.dr is not None:
+        return order, num.dr
+    if fast:
+        return order, min(ell / 12, 0.4 * edge_zone_width(mat.E_0, z0, gamma))
+    return order, min(ell / 25, 1.8 * x_relaxed)
+
+
 def build_model(case: Case) -> Model:
     """Nondimensionalize ``case`` and build its grid and operators."""
     num = case.numerics
     R, z0, A = case.radius, case.forces.z0, case.forces.hamaker
     ell = math.sqrt(R * z0)
     P = A / (6 * math.pi * z0**3)
+    order, dr = discretization(case)
     uniform = num.grid == "uniform"
     if uniform:
-        dr = num.dr if num.dr is not None else 6e-9
         n_points = num.n_points if num.n_points is not None else 300
-        if num.pressure_order == 2 and n_points % 2 == 0:
+        if order == 2 and n_points % 2 == 0:
             n_points += 1  # quadratic elements need an odd node count
         if num.r_max is not None or num.r_fine is not None:
             raise CaseError("numerics.r_max", "a uniform grid is set by dr and n_points only")
@@ -159,7 +215,6 @@ def build_model(case: Case) -> Model:
         if num.n_points is not None:
             raise CaseError("numerics.n_points", "is for grid = 'uniform'; a graded grid uses dr")
         r_fine_auto, r_max_auto = _default_extent(case)
-        dr = num.dr if num.dr is not None else ell / 12
         r_fine = num.r_fine if num.r_fine is not None else r_fine_auto
         r_max = num.r_max if num.r_max is not None else max(r_max_auto, r_fine)
         n_points = None
@@ -177,12 +232,12 @@ def build_model(case: Case) -> Model:
     if len(nodes) > 20000:
         raise CaseError("numerics.dr", f"gives {len(nodes)} grid points (> 20000); increase it")
     G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes(),
-                                               num.pressure_order)
+                                               order)
     taus = case.material.taus
     return Model(
         case=case, z0=z0, ell=ell, pressure_unit=P,
         compliance_unit=2 * P * ell / (math.pi * z0),
         time_unit=float(taus.min()) if len(taus) else 1.0,
-        r=nodes, G=G, weights=weights, s_tail=s_tail, T_tail=T, w_tail=w_tail,
+        r=nodes, G=G, weights=weights, s_tail=s_tail, T_tail=T, w_tail=w_tail, order=order,
     )
 

@@ -23,6 +23,11 @@ from halfspace.equilibrium import Evaluation, StepProblem, newton
 
 __all__ = ["StaticPath", "static_path"]
 
+#: the DMT pull-off 2 pi R gamma in model units (force unit A R / (6 pi z0^2))
+DMT_FORCE = 3 * np.pi / 4
+#: largest force change between traced points: this fraction of (DMT_FORCE + |F|)
+FORCE_RESOLUTION = 0.02
+
 
 @dataclass(frozen=True)
 class StaticPath:
@@ -78,6 +83,47 @@ def _walk(problem, points, order, sense, tol, max_iter):
     return path, jumps
 
 
+def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Evaluation]:
+    """Insert the exact force minimum (the pull-off) between traced points.
+
+    Golden-section search in h0 on the stable branch around the lowest
+    traced point; skipped where that point ends a branch (a jump).
+    """
+    forces = np.array([e.force for e in path])
+    k = int(np.argmin(forces))
+    if k == 0 or k == len(path) - 1:
+        return path
+    lo, hi = path[k - 1], path[k + 1]
+    if abs(hi.h0 - lo.h0) > 2.5 * max(abs(path[k].h0 - lo.h0), abs(hi.h0 - path[k].h0)):
+        return path  # a jump lands next to the minimum: not a smooth interior minimum
+    golden = (np.sqrt(5) - 1) / 2
+
+    def solve(h0: float) -> Evaluation:
+        w = (h0 - lo.h0) / (hi.h0 - lo.h0)
+        guess = path[k].u + (lo.u - path[k].u) * max(0, -w + 0.5) + (hi.u - path[k].u) * max(0, w - 0.5)
+        return newton(problem, guess, h0, tol=tol, max_iter=max_iter)[0]
+
+    a, b = lo.h0, hi.h0
+    c, d = b - golden * (b - a), a + golden * (b - a)
+    fc, fd = solve(c), solve(d)
+    for _ in range(40):
+        if abs(b - a) < 1e-6:
+            break
+        if fc.force < fd.force:
+            b, d, fd = d, c, fc
+            c = b - golden * (b - a)
+            fc = solve(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + golden * (b - a)
+            fd = solve(d)
+    best = fc if fc.force < fd.force else fd
+    if best.force >= path[k].force:
+        return path
+    insert = k if (best.h0 - path[k].h0) * (path[-1].h0 - path[0].h0) < 0 else k + 1
+    return path[:insert] + [best] + path[insert:]
+
+
 def static_path(
     problem: StepProblem,
     h0_start: float,
@@ -95,13 +141,15 @@ def static_path(
         return point.stable and point.h0 <= h0_turn
 
     points = trace(problem, start, -1.0, reached, ds=0.05, ds_max=4 * dh0_max,
-                   dh0_max=dh0_max, du_max=0.2, tol=tol)
+                   dh0_max=dh0_max, du_max=0.2, dforce_max=FORCE_RESOLUTION * DMT_FORCE,
+                   force_scale=DMT_FORCE, tol=tol)
     # land exactly on the turning point
     end = _land(problem, points, len(points) - 1, h0_turn, tol, max_iter)
     points[-1] = CurvePoint(end, points[-1].tangent_u, points[-1].tangent_h0, True, 0)
     idx = list(range(len(points)))
     approach, jumps_in = _walk(problem, points, idx, -1.0, tol, max_iter)
     retract, jumps_out = _walk(problem, points, idx[::-1], +1.0, tol, max_iter)
+    retract = _refine_minimum(problem, retract, tol, max_iter)
     jumps = [("in", a, b) for a, b in jumps_in] + [("out", a, b) for a, b in jumps_out]
     return StaticPath(
         approach=approach,

@@ -311,7 +311,7 @@ class Numerics:
     r_fine: float | None = None  #: m, extent of the fine zone (graded)
     r_max: float | None = None  #: m, grid extent
     growth: float = 1.1  # graded grid: spacing ratio beyond r_fine
-    pressure_order: int = 2  # nodal pressure interpolation: 1 linear, 2 quadratic
+    pressure_order: int | None = None  # pressure interpolation: 1 linear, 2 quadratic (auto)
     step_tol: float = 2e-12  #: m, local error tolerance of adaptive steps
     max_drive_step: float = 0.5e-9  #: m
     drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
@@ -357,7 +357,9 @@ class Numerics:
             )
         if not isinstance(self.trace_unstable, bool):
             raise CaseError("numerics.trace_unstable", "must be true or false")
-        if self.pressure_order not in (1, 2) or isinstance(self.pressure_order, bool):
+        if self.pressure_order is not None and (
+            self.pressure_order not in (1, 2) or isinstance(self.pressure_order, bool)
+        ):
             raise CaseError("numerics.pressure_order", f"must be 1 or 2; got {self.pressure_order!r}")
 
 
