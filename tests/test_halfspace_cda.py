@@ -91,7 +91,9 @@ def test_fast_drive_is_instantaneous_response():
 def test_agrees_with_full_model_before_contact():
     case = approach(1e-6, h_end=1.0 * NM)
     cda = solve(case)
-    full = solve(case.with_overrides({"numerics.method": "newton", "numerics.step_tol": 1e-15}))
+    # the reference resolved well below the 1e-4 asserted (pinned, not automatic)
+    full = solve(case.with_overrides({"numerics.method": "newton", "numerics.step_tol": 1e-15,
+                                      "numerics.dr": 3e-9, "numerics.pressure_order": 2}))
     levels = np.array([6, 4, 3, 2, 1.5, 1.2, 1.0]) * NM
     u_cda = np.interp(-levels, -cda.h0, cda.u0)
     u_full = np.interp(-levels, -full.h0, full.u0)
