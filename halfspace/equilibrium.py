@@ -135,6 +135,11 @@ class FactorCache:
 CHORD_CONTRACTION = 0.5
 
 
+def _info(iterations: int, ev: Evaluation, cache: FactorCache) -> dict:
+    return {"iterations": iterations, "residual": float(np.abs(ev.residual).max()),
+            "det_sign": det_sign(cache.lu)}
+
+
 def newton(
     problem: StepProblem,
     u: np.ndarray,
@@ -165,7 +170,9 @@ def newton(
     """
     cache = cache if cache is not None else FactorCache()
     ev = problem.evaluate(u, h0)
-    norm = np.abs(ev.residual).max()
+    if not np.all(ev.gap > 0):
+        raise NewtonFailure("the initial guess closes the gap")
+    merit = ev.residual @ ev.residual  # Armijo on |F|_2^2: Newton is a descent direction
     fresh = cache.lu is None
     if fresh:
         cache.factor(problem.jacobian(ev)[0])
@@ -175,30 +182,33 @@ def newton(
         size = np.abs(du).max()
         alpha = max_step_fraction(ev.gap, du)
         trial = problem.evaluate(ev.u + alpha * du, h0)
-        trial_norm = np.abs(trial.residual).max()
+        trial_merit = trial.residual @ trial.residual
         poor = previous is not None and size > CHORD_CONTRACTION * previous
-        if not fresh and (poor or alpha < 1.0 or (trial_norm > norm and trial_norm > tol)):
+        if not fresh and (poor or alpha < 1.0 or trial_merit > merit):
             cache.factor(problem.jacobian(ev)[0])  # outdated Jacobian: refresh here
             fresh, previous = True, None
             continue
         if fresh:
-            for _ in range(30):
-                if trial_norm <= (1 - 1e-4 * alpha) * norm or trial_norm < tol:
+            for _ in range(40):
+                if trial_merit <= (1 - 1e-4 * alpha) * merit:
                     break
                 alpha *= 0.5
                 trial = problem.evaluate(ev.u + alpha * du, h0)
-                trial_norm = np.abs(trial.residual).max()
+                trial_merit = trial.residual @ trial.residual
             else:
-                raise NewtonFailure(f"line search failed (|F| = {norm:.3g})")
-        ev, norm = trial, trial_norm
+                if size < tol:  # at the round-off floor already
+                    return ev, _info(it, ev, cache)
+                raise NewtonFailure(f"line search failed (|F| = {np.abs(ev.residual).max():.3g})")
+        ev, merit = trial, trial_merit
         # remaining error ~ next update: size * ratio for linear convergence
         ratio = min(size / previous, 0.9) if previous else 0.0
         remaining = alpha * size * ratio / (1 - ratio) if previous else alpha * size
-        if alpha == 1.0 and remaining < tol or norm < 1e-3 * tol:
-            return ev, {"iterations": it, "residual": float(norm), "det_sign": det_sign(cache.lu)}
+        if alpha == 1.0 and remaining < tol:
+            return ev, _info(it, ev, cache)
         previous = size if alpha == 1.0 else None
         fresh = False
         if alpha < 1.0:  # damped: far from the solution, refresh
             cache.factor(problem.jacobian(ev)[0])
             fresh = True
+    norm = np.abs(ev.residual).max()
     raise NewtonFailure(f"no convergence in {max_iter} iterations (|F| = {norm:.3g})")

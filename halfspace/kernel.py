@@ -144,30 +144,39 @@ def _lagrange_on_interval(x: np.ndarray, a: np.ndarray, h: np.ndarray) -> np.nda
     return coef
 
 
-def element_basis(nodes: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+def element_basis(
+    nodes: np.ndarray, order: int, quadratic_from: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Per interval: the global node indices and tau-polynomial coefficients.
 
-    Order 1: hat functions, two per interval. Order 2: quadratic Lagrange
-    elements on consecutive interval pairs (needs an odd node count),
-    three per interval. Returns ``(index (n_int, k), coef (n_int, k, 3))``.
+    Order 1: hat functions. Order 2: quadratic Lagrange elements on
+    consecutive interval pairs (odd node count). ``quadratic_from = k``
+    with order 1 makes the intervals from node k on quadratic (an even
+    number of them): linear where the contact edge sweeps, quadratic on
+    the smooth far field. Returns ``(index (n_int, 3), coef (n_int, 3, 3))``
+    (unused basis slots have zero coefficients).
     """
     a, b = nodes[:-1], nodes[1:]
-    h = b - a
     n_int = len(a)
-    if order == 1:
-        index = np.stack([np.arange(n_int), np.arange(1, n_int + 1)], axis=1)
-        coef = np.zeros((n_int, 2, 3))
-        coef[:, 0, :2] = [1.0, -1.0]
-        coef[:, 1, 1] = 1.0
-        return index, coef
-    if order != 2 or len(nodes) % 2 == 0:
-        raise ValueError("order must be 1, or 2 with an odd number of nodes")
-    first = 2 * (np.arange(n_int) // 2)  # first node of the element of each interval
-    index = first[:, None] + np.arange(3)[None, :]
-    return index, _lagrange_on_interval(nodes[index], a, h)
+    k = 0 if order == 2 else (n_int if quadratic_from is None else quadratic_from)
+    if order not in (1, 2) or (n_int - k) % 2:
+        raise ValueError("order must be 1 or 2, with an even number of quadratic intervals")
+    j = np.arange(n_int)
+    index = np.stack([j, j + 1, j + 1], axis=1)
+    coef = np.zeros((n_int, 3, 3))
+    coef[:, 0, :2] = [1.0, -1.0]
+    coef[:, 1, 1] = 1.0
+    quad = j >= k
+    if quad.any():
+        first = k + 2 * ((j[quad] - k) // 2)
+        index[quad] = first[:, None] + np.arange(3)[None, :]
+        coef[quad] = _lagrange_on_interval(nodes[index[quad]], a[quad], (b - a)[quad])
+    return index, coef
 
 
-def influence_matrix(nodes: np.ndarray, *, order: int = 2, chunk: int = 128) -> np.ndarray:
+def influence_matrix(
+    nodes: np.ndarray, *, order: int = 2, quadratic_from: int | None = None, chunk: int = 128
+) -> np.ndarray:
     """Matrix ``G`` with ``q(r_i) = sum_j G_ij p_j`` for nodal pressures.
 
     Parameters
@@ -177,6 +186,9 @@ def influence_matrix(nodes: np.ndarray, *, order: int = 2, chunk: int = 128) -> 
     order
         Pressure interpolation: 1 (piecewise linear) or 2 (piecewise
         quadratic on node pairs; odd node count).
+    quadratic_from
+        With order 1: quadratic intervals from this node on (see
+        :func:`element_basis`).
     chunk
         Rows computed at once (bounds the memory of the vectorized pass).
     """
@@ -184,7 +196,7 @@ def influence_matrix(nodes: np.ndarray, *, order: int = 2, chunk: int = 128) -> 
     if nodes[0] != 0.0 or np.any(np.diff(nodes) <= 0):
         raise ValueError("nodes must start at 0 and increase strictly")
     n = len(nodes)
-    index, coef = element_basis(nodes, order)
+    index, coef = element_basis(nodes, order, quadratic_from)
     G = np.zeros((n, n))
     for start in range(0, n, chunk):
         rows = np.arange(start, min(n, start + chunk))
@@ -197,10 +209,12 @@ def influence_matrix(nodes: np.ndarray, *, order: int = 2, chunk: int = 128) -> 
     return G
 
 
-def area_weights(nodes: np.ndarray, order: int = 2) -> np.ndarray:
+def area_weights(
+    nodes: np.ndarray, order: int = 2, quadratic_from: int | None = None
+) -> np.ndarray:
     """``w_i = 2 pi int phi_i(r) r dr``: the force is ``F = w @ p``."""
     t, w = _gauss()
-    index, coef = element_basis(nodes, order)
+    index, coef = element_basis(nodes, order, quadratic_from)
     a, h = nodes[:-1], np.diff(nodes)
     s = a[:, None] + h[:, None] * t[None, :]  # (n_int, n_gauss)
     powers = t[:, None] ** np.arange(3)[None, :]

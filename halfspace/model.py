@@ -76,7 +76,7 @@ def radial_grid(
     """
     if uniform:
         return dr * np.arange(n_points)
-    n_fine = max(2, int(math.ceil(r_fine / dr)))
+    n_fine = 2 * max(1, int(math.ceil(r_fine / dr / 2)))  # even: whole quadratic pairs
     nodes = list(dr * np.arange(n_fine + 1))
     h = dr
     while nodes[-1] < r_max or len(nodes) % 2 == 0:  # odd count for quadratic elements
@@ -85,12 +85,23 @@ def radial_grid(
     return np.array(nodes)
 
 
+def fine_zone_end(nodes: np.ndarray) -> int:
+    """First node of the growing spacing, so that an even number of intervals follow."""
+    h = np.diff(nodes)
+    growing = np.flatnonzero(h > h[0] * (1 + 1e-9))
+    k = int(growing[0]) if len(growing) else len(h)
+    return k + (len(h) - k) % 2
+
+
 @functools.lru_cache(maxsize=8)
 def _operators(nodes_bytes: bytes, order: int) -> tuple[np.ndarray, ...]:
     nodes = np.frombuffer(nodes_bytes)
-    G = influence_matrix(nodes, order=order)
+    # linear pressure only where the contact edge can sweep; the smooth far field
+    # (growing spacing) is always quadratic
+    k = fine_zone_end(nodes) if order == 1 else None
+    G = influence_matrix(nodes, order=order, quadratic_from=k)
     s_tail, T, w_tail = tail_operator(nodes)
-    return G, area_weights(nodes, order), s_tail, T, w_tail
+    return G, area_weights(nodes, order, k), s_tail, T, w_tail
 
 
 @dataclass(frozen=True)

@@ -141,10 +141,13 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
         max_iter=num.max_iterations,
         fixed_dh0=None if num.drive_step is None else num.drive_step / z0,
     )
-    tk, hk = case.drive.knots()
-    breaks = np.union1d(tk[1:], profile_times(case)) / T
-    breaks = breaks[breaks > 0]
     drive = case.drive
+    tk, hk = drive.knots()
+    snap = 1e-9 * drive.duration  # profile instants this close to a corner are the corner
+    profiles = profile_times(case)
+    near = np.abs(profiles[:, None] - tk[None, :]).min(axis=1) < snap
+    breaks = np.union1d(tk[1:], profiles[~near]) / T
+    breaks = breaks[breaks > 0]
 
     def h0_of_t(t: float) -> float:
         return float(drive.h0(t * T)) / z0
@@ -156,7 +159,7 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
                           progress=progress, to_si_time=T, to_si_length=z0)
     t = np.array([r.t for r in records]) * T
     states = [r.ev for r in records]
-    profile_mask = np.isin(np.round(t, 12), np.round(profile_times(case), 12))
+    profile_mask = np.abs(t[:, None] - profiles[None, :]).min(axis=1) < snap
     diagnostics = {
         "iterations": np.array([r.iterations for r in records]),
         "residual": np.array([r.residual for r in records]),
@@ -181,11 +184,11 @@ def solve(case: Case, *, progress: Callable[[float], None] | None = None) -> Res
             from halfspace.cda import solve_cda
 
             return solve_cda(case, started=started, progress=progress)
-        model = build_model(case)
         if method == "picard":
             from halfspace.picard import solve_picard
 
-            return solve_picard(case, model, started=started, progress=progress)
+            return solve_picard(case, started=started, progress=progress)
+        model = build_model(case)
         if case.drive.is_static:
             return _solve_static(case, model, started, progress)
         return _solve_viscoelastic(case, model, started, progress)

@@ -20,7 +20,8 @@ in h0 of the same step problem to the next stable branch.
 
 Step control: the local error is estimated by the distance between the
 Newton solution and the linear extrapolation of the two previous steps,
-kept near ``step_tol``; steps never cross drive corners or the h0 levels
+kept near ``step_tol * clip(max|u| / z0, 0.01, 1)`` (so that it is
+relative to the deformation while the surfaces only bulge); steps never cross drive corners or the h0 levels
 at which profiles are saved.
 """
 
@@ -203,6 +204,8 @@ class ViscoelasticStepper:
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
             guess, linear = _predict(past + [(state.t, state.ev.u)], t_new)
+            if np.any(h0_new + 0.5 * self.model.r**2 - guess < 0.5 * state.ev.gap):
+                guess = state.ev.u  # extrapolation would close the gap: start from here
             problem, coeffs = self._problem(state, dt)
             jumped = False
             try:
@@ -227,11 +230,13 @@ class ViscoelasticStepper:
                         t=state.t * to_si_time, h0=state.ev.h0 * to_si_length,
                     ) from None
             self.stats["n_newton"] += info["iterations"]
+            # relative to the deformation while it is below z0 (precontact bulges)
+            tol = self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
             err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
             adaptive = self.fixed_dh0 is None
-            if adaptive and linear is not None and not jumped and err > 4 * self.step_tol:
+            if adaptive and linear is not None and not jumped and err > 4 * tol:
                 self.stats["n_rejected"] += 1
-                dt *= max(0.2, 0.9 * math.sqrt(self.step_tol / err))
+                dt *= max(0.2, 0.9 * math.sqrt(tol / err))
                 continue
             new_state = self._advance(state, coeffs, ev, t_new)
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
@@ -242,7 +247,7 @@ class ViscoelasticStepper:
             if progress is not None:
                 progress(state.t / t_end)
             if adaptive:
-                grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(self.step_tol / err)))
+                grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
                 dt = dt * (0.5 if restart else grow)
         self.stats["n_factorizations"] = cache.n_factorizations
         return records

@@ -312,10 +312,10 @@ class Numerics:
     r_max: float | None = None  #: m, grid extent
     growth: float = 1.1  # graded grid: spacing ratio beyond r_fine
     pressure_order: int | None = None  # pressure interpolation: 1 linear, 2 quadratic (auto)
-    step_tol: float = 2e-12  #: m, local error tolerance of adaptive steps
+    step_tol: float = 4e-12  #: m, local error tolerance of adaptive steps
     max_drive_step: float = 0.5e-9  #: m
     drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
-    newton_tol: float = 1e-7  # relative to z0
+    newton_tol: float = 1e-6  # relative to z0
     max_iterations: int = 60
     picard_mixing: float = 0.1  # largest Picard mixing parameter
     picard_min_iterations: int = 20

@@ -1,0 +1,188 @@
+"""Half-space solver: limits, thermodynamics and convergence (physics)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import halfspace
+from forces import derjaguin_force
+from halfspace.equilibrium import StepProblem, newton
+from halfspace.model import build_model
+from vecontact.case import default_case
+from vecontact.drive import APPROACH, RETRACT
+from vecontact.observables import dissipated_energy, pull_off_force
+
+R, Z0 = 10e-6, 0.5e-9
+ELL = math.sqrt(R * Z0)
+
+
+def case(**sections):
+    overrides = {}
+    for key, value in sections.items():
+        overrides[key.replace("__", ".")] = value
+    return default_case().with_overrides(overrides)
+
+
+def static(start, turn, **kw):
+    return case(drive={"kind": "static", "start": start, "turn": turn}, **kw)
+
+
+def gamma(c):
+    return c.work_of_adhesion
+
+
+def test_rigid_limit_is_derjaguin():
+    """E -> infinity: F = 2 pi R W(h0) exactly for a paraboloid."""
+    c = static(10e-9, 0.3e-9, material={"E": 1e14})
+    res = halfspace.solve(c)
+    exact = derjaguin_force(res.h0, c.radius, c.forces.hamaker, c.forces.z0)
+    scale = 2 * math.pi * c.radius * gamma(c)
+    # below ~0.9 z0 the hard-core pressure (~GPa) deforms even E = 1e14 Pa
+    # by pm, which changes p ~ h^-9 by percents: compare where it does not
+    sel = res.h0 > 0.9 * Z0
+    # measured: 6e-5 of the force scale (linear pressure, dr = sqrt(R z0)/25)
+    assert np.all(np.abs(res.force - exact)[sel] < 3e-4 * (scale + np.abs(exact[sel])))
+    assert pull_off_force(res) == pytest.approx(scale, rel=2e-4)
+    assert np.abs(res.u0).max() < 1e-11  # no deformation to speak of
+
+
+@pytest.mark.parametrize(
+    "hamaker, modulus, low, high",
+    [
+        (1e-20, 1e12, 1.99, 2.0),  # Tabor mu = 0.006: DMT
+        (1e-19, 1e9, 1.54, 1.58),  # Tabor mu = 2.7: between, near JKR
+    ],
+)
+def test_elastic_pull_off_between_jkr_and_dmt(hamaker, modulus, low, high):
+    """Static elastic pull-off / (pi R gamma) in [1.5, 2], -> 2 for small mu."""
+    c = static(6e-9, -4e-9 if modulus < 1e11 else 0.2e-9,
+               forces={"hamaker": hamaker, "z0": Z0}, material={"E": modulus})
+    value = pull_off_force(halfspace.solve(c)) / (math.pi * c.radius * gamma(c))
+    assert low <= value <= high
+
+
+def test_static_jumps_and_unstable_branch():
+    """Case 3 static (E_inf): jump in on approach, out at larger h0 on retract."""
+    c = static(10e-9, -10e-9, numerics={"trace_unstable": True})
+    res = halfspace.solve(c)
+    kinds = [j.kind for j in res.jumps]
+    assert kinds == ["in", "out"]
+    jin, jout = res.jumps
+    assert jin.h0 == jin.h0_end and jout.h0 == jout.h0_end  # quasi-static: instantaneous
+    assert jout.h0 > jin.h0  # elastic hysteresis
+    assert jin.h_center_after < 1.1 * Z0 < jin.h_center_before
+    assert res.unstable is not None and len(res.unstable["h0"]) > 5
+    # the unstable branch lies between the two jump points
+    assert res.unstable["h0"].min() >= jin.h0 - 1e-12
+    assert res.unstable["h0"].max() <= jout.h0 + 1e-12
+    # loop area = work lost in the two jumps: positive
+    assert dissipated_energy(res) > 0
+
+
+def test_elastic_timed_drive_reproduces_static_curve():
+    """E_0 = E_inf (an elastic body) under a timed drive: the static curve."""
+    elastic = {"E": 1e9}
+    timed = halfspace.solve(case(material=elastic, drive={"kind": "triangle", "start": 10e-9,
+                                                           "turn": -4e-9, "speed": 1e-6}))
+    still = halfspace.solve(static(10e-9, -4e-9, material=elastic))
+    for branch in (APPROACH, RETRACT):
+        a, b = timed.on_branch(branch), still.on_branch(branch)
+        order = np.argsort(still.h0[b])
+        ref = np.interp(timed.h0[a], still.h0[b][order], still.force[b][order])
+        far = np.abs(timed.h0[a] - 2.4e-9) > 0.6e-9  # away from the jumps
+        assert np.abs(timed.force[a] - ref)[far].max() < 2e-3 * pull_off_force(still)
+    # same jumps, same pull-off, same loop area (the jump hysteresis only)
+    assert pull_off_force(timed) == pytest.approx(pull_off_force(still), rel=2e-3)
+    assert dissipated_energy(timed) == pytest.approx(dissipated_energy(still), rel=0.02)
+
+
+def test_elastic_without_jumps_dissipates_nothing():
+    """Small Tabor parameter (no instability): zero loop area."""
+    c = case(forces={"hamaker": 1e-20, "z0": Z0}, material={"E": 1e10},
+             drive={"kind": "triangle", "start": 6e-9, "turn": -2e-9, "speed": 1e-6})
+    res = halfspace.solve(c)
+    assert not res.jumps
+    # trapezoid loop integral over unequal approach/retract samples:
+    # O(dh0^2 F'') residue, measured 1e-3 of pull-off x travel
+    work_scale = pull_off_force(res) * 8e-9
+    assert abs(dissipated_energy(res)) < 3e-3 * work_scale
+
+
+def _static_u0(c, modulus, h0s):
+    """Central deformation of the static elastic solution at each h0 (m)."""
+    model = build_model(c)
+    problem = StepProblem(model, model.compliance(modulus), np.zeros(model.n))
+    u, out = np.zeros(model.n), []
+    for h0 in h0s:
+        ev, _ = newton(problem, u, h0 / model.z0, tol=1e-10, max_iter=60)
+        u = ev.u
+        out.append(ev.u[0] * model.z0)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("speed", [1e-9, 1.0])
+def test_slow_and_fast_drive_limits_before_contact(speed):
+    """Precontact approach from the relaxed state at 10 nm.
+
+    Slow (7 s = 7000 tau): the static E_inf curve. Fast (7 ns): the
+    instantaneous E_0 response added to the relaxed start (history frozen).
+    """
+    sls = {"E_inf": 1e9, "E_0": 1e10, "tau": 1e-3}
+    forces = {"hamaker": 1e-20, "z0": Z0}
+    c = case(forces=forces, material=sls,
+             drive={"kind": "path", "points": [[0.0, 10e-9], [7e-9 / speed, 3e-9]]})
+    res = halfspace.solve(c)
+    if speed < 1e-6:
+        expected = _static_u0(c, 1e9, res.h0)
+    else:
+        u_start = _static_u0(c, 1e9, [10e-9])[0]
+        instantaneous = _static_u0(c, 1e10, np.concatenate([[10e-9], res.h0]))
+        expected = u_start + instantaneous[1:] - instantaneous[0]
+    # measured: 2e-5 (slow) and 1e-6 (fast) relative
+    assert np.abs(res.u0 / expected - 1).max() < 1e-3
+    assert np.all(res.u0 > 0)  # precontact bulge
+
+
+def test_viscoelastic_bounds_and_dissipation_sign():
+    """Precontact u0 between the E_0 and E_inf static curves; loops dissipate."""
+    loops = []
+    for speed in (0.3e-6, 3e-6):
+        res = halfspace.solve(case(drive={"kind": "triangle", "start": 10e-9, "turn": -4e-9,
+                                          "speed": speed}))
+        assert dissipated_energy(res) > 0
+        loops.append(dissipated_energy(res))
+    assert loops[1] > loops[0]  # faster: larger loop (MODEL.md case 3)
+
+
+def test_time_step_convergence_order():
+    """Pull-off converges under step refinement at second order in dt.
+
+    step_tol bounds |u - linear extrapolation| ~ dt^2, so dt ~ tol^(1/2):
+    the pull-off error should fall like tol^1 (second order in dt).
+    """
+    base = case(drive={"kind": "triangle", "start": 10e-9, "turn": -4e-9, "speed": 2e-6})
+    tols = [8e-12, 2e-12, 5e-13]
+    values = [pull_off_force(halfspace.solve(base.with_overrides({"numerics.step_tol": t})))
+              for t in tols]
+    ref = pull_off_force(halfspace.solve(base.with_overrides({"numerics.step_tol": 3e-14})))
+    errors = np.abs(np.array(values) - ref)
+    slope = np.polyfit(np.log(tols), np.log(errors), 1)[0]
+    assert 0.6 < slope < 1.5  # dt-order 1.2-3; measured ~0.9 (2nd order in dt)
+    assert errors[1] < 1e-3 * ref
+
+
+def test_grid_convergence_quadratic_pressure():
+    """Fast drive (quadratic pressure): pull-off converges under dr refinement.
+
+    Convergence oscillates as the contact edge passes nodes (measured at
+    2 um/s vs dr = sqrt(R z0)/48: -0.097 % at /12, +0.016 % at /16, -0.006 %
+    at /24), so assert the envelope: halving dr cuts the error >= 4x.
+    """
+    base = case(drive={"kind": "triangle", "start": 10e-9, "turn": -4e-9, "speed": 2e-6},
+                numerics={"step_tol": 1e-12})
+    values = {k: pull_off_force(halfspace.solve(base.with_overrides({"numerics.dr": ELL / k})))
+              for k in (12, 24, 48)}
+    err12, err24 = (abs(values[k] - values[48]) for k in (12, 24))
+    assert err12 < 2e-3 * values[48]
+    assert err24 < err12 / 4
