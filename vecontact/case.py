@@ -374,9 +374,9 @@ class FemSettings:
     counterface: str = "flat"  # flat (rigid) | sphere (identical sphere, mirror symmetry)
     relaxation: str = "proportional"  # proportional | shear (bulk modulus does not relax)
     holder: str = "equator"  # rigid frictionless plate at the equatorial plane
-    pole_element_size: float = 1e-9  #: m, element edge at the pole and over fine_radius
+    pole_element_size: float = 2e-9  #: m, element edge at the pole and over fine_radius
     fine_radius: float | None = None  #: m, surface zone kept at pole_element_size
-    growth: float = 0.25  # size-field slope: element size grows by this per m of distance
+    growth: float = 0.3  # size-field slope: element size grows by this per m of distance
     max_element_size: float | None = None  #: m, default R_s / 20
     refinements: int = 0  # uniform refinements of the graded mesh
     sphere_radius: float | None = None  #: m, default from the geometry

@@ -1,0 +1,17 @@
+"""Finite-element audit model: a viscoelastic sphere with van der Waals traction.
+
+Axisymmetric small-strain scikit-fem model (quadratic triangles) of a
+finite sphere of radius R_s against a rigid flat or an identical sphere
+(MODEL.md section 9), driven by the same case as the half-space solver
+and returning the same :class:`vecontact.result.Result`. Modules:
+``material`` (creep -> Prony, the 3-D law), ``forms`` (axisymmetric
+stiffness, strain operator), ``traction`` (gap, surface force, tangent),
+``model`` (mesh + operators + holder), ``linear`` (bulk factorization
+with the surface Schur complement), ``newton`` (globalized Newton, fast
+and full), ``stepping`` (one step, internal variables), ``solver``
+(drive loop), ``vtk`` (ParaView time series), ``cli``.
+"""
+
+from fem.solver import solve
+
+__all__ = ["solve"]

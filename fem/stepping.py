@@ -1,0 +1,131 @@
+"""One time (or load) step of the viscoelastic sphere with the surface force.
+
+:class:`StepSystem` owns the bulk factorizations (cached per algorithmic
+modulus: one for the whole run in the proportional form, whose step
+stiffness is a scalar multiple of one matrix; one per step size in the
+shear form) and advances a :class:`State` to a new (t, h0) with either
+the surface-condensed Newton (``condensed``) or the plain full Newton
+(``newton``). States are never mutated.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from fem.forms import stress
+from fem.linear import SurfaceFactor, surface_ordering
+from fem.material import SphereLaw
+from fem.model import Model
+from fem.newton import NewtonInfo, newton_condensed, newton_full
+
+__all__ = ["State", "StepSystem"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class State:
+    """Solution at one instant (SI): displacements, strains, internal variables."""
+
+    t: float  #: s
+    h0: float  #: m
+    u: np.ndarray  #: m, all DOFs
+    eps: np.ndarray  #: (4, nel, nqp) strain (rr, zz, tt, rz engineering)
+    hist: np.ndarray  #: (n_terms, 4, nel, nqp) Pa, viscous stresses of the Maxwell branches
+
+
+class StepSystem:
+    """Step solver for one model and law.
+
+    Parameters
+    ----------
+    model, law
+        Discretization and material.
+    method
+        ``"condensed"`` or ``"newton"``.
+    tol
+        Newton tolerance on ``max |du_z|``, m.
+    max_iterations
+        Newton iteration limit per step.
+    """
+
+    def __init__(self, model: Model, law: SphereLaw, method: str, *, tol: float,
+                 max_iterations: int):
+        self.model, self.law, self.method = model, law, method
+        self.tol, self.max_iterations = tol, max_iterations
+        self._order = None
+        self._factors: dict = {}
+        self.n_factorizations = 0
+        self.factor_seconds = 0.0
+
+    # -- linear algebra -------------------------------------------------------
+    def _factor(self, modulus: float):
+        """(factor, scale): ``A(modulus) = scale * factor.A``."""
+        law = self.law
+        if law.proportional:
+            key, scale = "unit", modulus
+        else:
+            key, scale = float(f"{modulus:.12g}"), 1.0
+        if key not in self._factors:
+            lam, mu = law.lame(1.0) if key == "unit" else law.lame(modulus)
+            A = self.model.stiffness(lam, mu)
+            if self._order is None:
+                self._order = surface_ordering(A, self.model.free, self.model.surface)
+            f = SurfaceFactor(A, self._order, len(self.model.surface))
+            self.n_factorizations += 1
+            self.factor_seconds += f.seconds
+            self._factors[key] = f
+        return self._factors[key], scale
+
+    def stiffness(self, modulus: float):
+        return self.model.stiffness(*self.law.lame(modulus))
+
+    # -- states -----------------------------------------------------------------
+    def zero_state(self, t: float, h0: float) -> State:
+        m = self.model
+        nel, nqp = m.strain.shape
+        n_terms = len(self.law.prony.moduli)
+        return State(t, h0, np.zeros(m.basis.N), np.zeros((4, nel, nqp)),
+                     np.zeros((n_terms, 4, nel, nqp)))
+
+    def relaxed(self, state: State, h0: float, t: float | None = None) -> tuple[State, NewtonInfo]:
+        """Equilibrium with the relaxed modulus (no history) at ``h0``."""
+        u, info = self._solve(self.law.prony.long_term, np.zeros(self.model.basis.N), h0, state.u)
+        return State(state.t if t is None else t, h0, u, self.model.strain.strain(u),
+                     np.zeros_like(state.hist)), info
+
+    def advance(self, state: State, t: float, h0: float) -> tuple[State, NewtonInfo]:
+        """Viscoelastic step from ``state`` to time t (s) and h0 (m)."""
+        prony, law, m = self.law.prony, self.law, self.model
+        dt = t - state.t
+        decay, g = prony.step_factors(dt)
+        modulus = prony.algorithmic(dt)
+        sig_old = stress(law.lam_r, law.mu_r, state.eps)
+        history = np.tensordot(decay, state.hist, axes=1) - np.sum(prony.moduli * g) * sig_old
+        b = -m.strain.force(history)
+        u, info = self._solve(modulus, b, h0, state.u)
+        eps = m.strain.strain(u)
+        d_sig = stress(law.lam_r, law.mu_r, eps - state.eps)
+        hist = decay[:, None, None, None] * state.hist + (prony.moduli * g)[:, None, None, None] * d_sig
+        return State(t, h0, u, eps, hist), info
+
+    def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray):
+        m = self.model
+        if self.method == "newton":
+            A = self.stiffness(modulus)
+            return newton_full(A, b, m.free, m.surface, m.traction, h0, u_guess,
+                               tol=self.tol, max_iterations=self.max_iterations)
+        factor, scale = self._factor(modulus)
+        u_b = factor.solve(b) / scale
+        s, info = newton_condensed(scale * factor.schur, u_b[m.surface], m.traction, h0,
+                                   u_guess[m.surface], tol=self.tol,
+                                   max_iterations=self.max_iterations)
+        f, _ = m.traction.force_vector(s, h0)
+        load = np.zeros(m.basis.N)
+        load[m.surface] = f
+        u = u_b + factor.solve(load) / scale
+        u[m.surface] = s  # identical up to round-off; keep the converged values
+        return u, info

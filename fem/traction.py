@@ -1,0 +1,122 @@
+r"""Van der Waals traction on the sphere's surface (MODEL.md section 9).
+
+The sphere (radius R_s, centre at the origin) faces the counterface below
+it. A surface point at reference radius r, displaced by ``u_z``, has the
+gap
+
+.. math:: h = h_0 + c\,\big(Z(r) + u_z\big),\qquad
+          Z(r) = R_s - \sqrt{R_s^2 - r^2} = \frac{r^2}{R_s + \sqrt{R_s^2 - r^2}}
+
+(the second form has no cancellation), with ``c = 1`` against a rigid
+flat at ``z = -R_s - h0`` and ``c = 2`` against an identical sphere
+(mirror symmetry: both surfaces move by ``u_z``). The pressure p(h) of
+:mod:`forces` acts along z, per unit area of the counterface (projected
+area ``|n_z| dS``), so the total force is ``F = 2 pi int p(h) r dr`` (N,
+> 0 repulsive) and the nodal force on the sphere is
+``f_i = int p(h) phi_i |n_z| 2 pi r dS`` along +z. Its tangent is
+``df_i/du_j = c int p'(h) phi_i phi_j |n_z| 2 pi r dS``.
+
+Only the ``u_z`` DOFs of the surface enter: everything here is a sparse
+interpolation matrix from those DOFs to the facet quadrature points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import FacetBasis
+
+from forces import VanDerWaals
+
+__all__ = ["SurfaceTraction", "sphere_sag"]
+
+
+def sphere_sag(r: np.ndarray, sphere_radius: float) -> np.ndarray:
+    """``R_s - sqrt(R_s^2 - r^2)`` (m) without cancellation."""
+    r = np.asarray(r, dtype=float)
+    return r**2 / (sphere_radius + np.sqrt(np.maximum(sphere_radius**2 - r**2, 0.0)))
+
+
+class SurfaceTraction:
+    """Gap, force, tangent and energy of the surface interaction.
+
+    Parameters
+    ----------
+    basis
+        The scikit-fem volume basis (vector P2).
+    facets
+        Surface facet indices.
+    dofs
+        Global ``u_z`` DOFs that carry the traction (the surface block),
+        in the order of the reduced surface vector ``s``.
+    forces
+        The force law.
+    sphere_radius
+        R_s, m.
+    mirror
+        ``c`` of the module docstring: 1 (flat) or 2 (identical sphere).
+    intorder
+        Gauss order on each facet (the traction varies over ~z0).
+    """
+
+    def __init__(self, basis, facets, dofs, forces: VanDerWaals, sphere_radius: float,
+                 mirror: float, intorder: int = 8):
+        fb = FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder)
+        nf, nq = fb.dx.shape
+        x = fb.global_coordinates().value  # (2, nf, nq)
+        self.r = x[0].ravel()
+        self.sag = sphere_sag(self.r, sphere_radius)
+        nz = np.abs(fb.normals[1]).ravel()
+        #: 2 pi r |n_z| dS at each quadrature point, m^2
+        self.weights = fb.dx.ravel() * nz * 2.0 * math.pi * self.r
+        local = np.full(basis.N, -1)
+        local[dofs] = np.arange(len(dofs))
+        rows, cols, vals = [], [], []
+        q = np.arange(nf * nq).reshape(nf, nq)
+        for i, phi in enumerate(fb.basis):
+            v = phi[0].value[1]  # z component of local function i
+            g = local[fb.element_dofs[i]]
+            ok = (g >= 0)[:, None] & (v != 0.0)
+            rows.append(q[ok])
+            cols.append(np.broadcast_to(g[:, None], (nf, nq))[ok])
+            vals.append(v[ok])
+        #: interpolation of u_z from the surface block to quadrature points
+        self.Phi = sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(nf * nq, len(dofs)),
+        )
+        self._PhiT = self.Phi.T.tocsr()
+        self.forces = forces
+        self.mirror = float(mirror)
+        self.n = len(dofs)
+
+    def gap(self, s: np.ndarray, h0: float) -> np.ndarray:
+        """Gap h (m) at the quadrature points for surface ``u_z`` = s (m)."""
+        return h0 + self.mirror * (self.sag + self.Phi @ s)
+
+    def force_vector(self, s: np.ndarray, h0: float) -> tuple[np.ndarray, np.ndarray]:
+        """Nodal force on the surface block (N) and the gap (m)."""
+        h = self.gap(s, h0)
+        p, _ = self.forces.traction(h)
+        return self._PhiT @ (self.weights * p), h
+
+    def tangent(self, s: np.ndarray, h0: float) -> sp.csr_matrix:
+        """``d f / d s`` (N/m), sparse symmetric."""
+        h = self.gap(s, h0)
+        _, dp = self.forces.traction(h)
+        d = sp.diags(self.mirror * self.weights * dp)
+        return (self._PhiT @ d @ self.Phi).tocsr()
+
+    def total_force(self, s: np.ndarray, h0: float) -> float:
+        """``F = 2 pi int p(h) r dr`` (N, > 0 repulsive)."""
+        p, _ = self.forces.traction(self.gap(s, h0))
+        return float(np.dot(self.weights, p))
+
+    def energy(self, s: np.ndarray, h0: float) -> float:
+        """Interaction energy per sphere (J): ``(1/c) int W(h) dA``.
+
+        Its derivative with respect to s is ``-force_vector``.
+        """
+        return float(np.dot(self.weights, self.forces.energy(self.gap(s, h0)))) / self.mirror
