@@ -116,9 +116,9 @@ class VanDerWaals:
 
     def pressure(self, h: ArrayLike) -> NDArray:
         """Pressure ``p(h)``, Pa, positive = repulsive; ``h`` in m (> 0)."""
-        h = np.asarray(h, dtype=float)
-        x = self.z0 / h
-        return self.hamaker / (6.0 * math.pi * h**3) * (x**6 - 1.0)
+        inv3 = (1.0 / np.asarray(h, dtype=float)) ** 3
+        z3 = self.z0**3
+        return self.hamaker / (6.0 * math.pi) * inv3 * ((z3 * inv3) ** 2 - 1.0)
 
     def traction(self, gap: ArrayLike) -> tuple[NDArray, NDArray]:
         """Return ``(p, dp/dh)`` at separation ``gap`` (m): Pa and Pa/m.

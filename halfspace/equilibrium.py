@@ -39,17 +39,31 @@ class NewtonFailure(RuntimeError):
     """Newton did not converge (the caller shrinks the step or jumps)."""
 
 
-@dataclass(frozen=True)
 class Evaluation:
-    """Residual and derivatives of :class:`StepProblem` at (u, h0)."""
+    """Residual and state of :class:`StepProblem` at (u, h0).
 
-    u: np.ndarray
-    h0: float
-    gap: np.ndarray
-    pressure: np.ndarray
-    q: np.ndarray  # G p + tail: the compliance field (without -c)
-    residual: np.ndarray
-    force: float  # nondimensional, positive = repulsive
+    ``gap`` and ``pressure`` are nodal; the tail quadrature values follow
+    them in ``gap_all`` and ``pressure_all``. ``force`` is
+    nondimensional, positive = repulsive.
+    """
+
+    __slots__ = ("u", "h0", "gap_all", "pressure_all", "q", "residual", "_n", "_weights")
+
+    def __init__(self, u, h0, gap_all, pressure_all, q, residual, n, weights):
+        self.u, self.h0, self.q, self.residual = u, h0, q, residual
+        self.gap_all, self.pressure_all, self._n, self._weights = gap_all, pressure_all, n, weights
+
+    @property
+    def gap(self) -> np.ndarray:
+        return self.gap_all[: self._n]
+
+    @property
+    def pressure(self) -> np.ndarray:
+        return self.pressure_all[: self._n]
+
+    @property
+    def force(self) -> float:
+        return float(self._weights @ self.pressure_all)
 
 
 @dataclass(frozen=True)
@@ -62,25 +76,24 @@ class StepProblem:
 
     def evaluate(self, u: np.ndarray, h0: float) -> Evaluation:
         m = self.model
-        gap = h0 + 0.5 * m.r**2 - u
-        tail_gap = h0 + 0.5 * m.s_tail**2 - u[-1] * m.r[-1] / m.s_tail
-        p_all, _ = unit_law.traction(np.concatenate((gap, tail_gap)))
-        p, p_tail = p_all[: m.n], p_all[m.n :]
-        q = m.G @ p + m.T_tail @ p_tail
-        force = float(m.weights @ p + m.w_tail @ p_tail)
+        n = m.n
+        gap_all = h0 + m.undeformed_all
+        gap_all[:n] -= u
+        gap_all[n:] -= u[-1] * m.tail_decay
+        p_all = unit_law.pressure(gap_all)
+        q = m.GT @ p_all
         residual = u - self.u_hist + self.compliance * q
-        return Evaluation(u, h0, gap, p, q, residual, force)
+        return Evaluation(u, h0, gap_all, p_all, q, residual, n, m.weights_all)
 
     def jacobian(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """``dF/du`` (dense) and ``dF/dh0`` at an evaluation."""
         m = self.model
-        _, dp = unit_law.traction(ev.gap)
-        tail_gap = ev.h0 + 0.5 * m.s_tail**2 - ev.u[-1] * m.r[-1] / m.s_tail
-        _, dp_tail = unit_law.traction(tail_gap)
+        _, dp_all = unit_law.traction(ev.gap_all)
+        dp, dp_tail = dp_all[: m.n], dp_all[m.n :]
         c = self.compliance
         J = m.G * (-c * dp)[None, :]
         J[np.diag_indices_from(J)] += 1.0
-        J[:, -1] -= c * (m.T_tail @ (dp_tail * m.r[-1] / m.s_tail))
+        J[:, -1] -= c * (m.T_tail @ (dp_tail * m.tail_decay))
         dF_dh0 = c * (m.G @ dp + m.T_tail @ dp_tail)
         return J, dF_dh0
 

@@ -122,6 +122,15 @@ class Model:
     w_tail: np.ndarray  # tail area weights 2 pi s ds (in ell^2)
     order: int = 2  # pressure interpolation order
 
+    def __post_init__(self) -> None:
+        # fused operators for the inner loop: nodes then tail quadrature points
+        object.__setattr__(self, "GT", np.hstack((self.G, self.T_tail)))
+        object.__setattr__(self, "weights_all", np.concatenate((self.weights, self.w_tail)))
+        object.__setattr__(self, "undeformed_all",
+                           0.5 * np.concatenate((self.r**2, self.s_tail**2)))
+        #: far-field decay u(s) = u_N r_N / s of the deformation beyond the grid
+        object.__setattr__(self, "tail_decay", self.r[-1] / self.s_tail)
+
     @property
     def n(self) -> int:
         return len(self.r)
