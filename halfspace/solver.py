@@ -19,12 +19,13 @@ from collections.abc import Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from halfspace.equilibrium import Evaluation, StepProblem
+from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem
 from halfspace.model import Model, build_model
 from halfspace.static import static_path
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
 from vecontact.drive import APPROACH, RETRACT
+from vecontact.errors import SolverError
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Jump, Profiles, Result
 
@@ -175,7 +176,22 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
 
 
 def solve(case: Case, *, progress: Callable[[float], None] | None = None) -> Result:
-    """Solve ``case`` with the half-space model (method from ``case.numerics``)."""
+    """Solve ``case`` with the half-space model (method from ``case.numerics``).
+
+    Raises
+    ------
+    vecontact.errors.SolverError
+        When a step cannot be solved: says where in the drive and why.
+    """
+    try:
+        return _solve(case, progress)
+    except NewtonFailure as exc:  # a path without its own context: still say what failed
+        method = case.numerics.method
+        where = "static path" if case.drive.is_static else "time stepping"
+        raise SolverError(f"halfspace/{method} {where}: {exc}") from None
+
+
+def _solve(case: Case, progress) -> Result:
     started = time.perf_counter()
     # small dense LAPACK calls: extra BLAS threads only add contention
     with threadpool_limits(limits=1, user_api="blas"):

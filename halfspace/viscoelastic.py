@@ -122,7 +122,11 @@ class ViscoelasticStepper:
         """Fully relaxed equilibrium at h0 (static solution with c_inf)."""
         n = self.model.n
         problem = StepProblem(self.model, self.c_inf, np.zeros(n))
-        ev, info = newton(problem, np.zeros(n), h0, tol=self.newton_tol, max_iter=self.max_iter)
+        try:
+            ev, _ = newton(problem, np.zeros(n), h0, tol=self.newton_tol, max_iter=self.max_iter)
+        except NewtonFailure as exc:
+            raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
+                              t=0.0, h0=h0 * self.model.z0) from None
         return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
 
     def _problem(self, state: _State, dt: float) -> tuple[StepProblem, tuple]:
