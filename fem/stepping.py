@@ -21,7 +21,7 @@ from fem.material import SphereLaw
 from fem.model import Model
 from fem.newton import NewtonInfo, newton_condensed, newton_full
 
-__all__ = ["State", "StepSystem"]
+__all__ = ["State", "StepSystem", "step_load", "step_update"]
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +35,29 @@ class State:
     u: np.ndarray  #: m, all DOFs
     eps: np.ndarray  #: (4, nel, nqp) strain (rr, zz, tt, rz engineering)
     hist: np.ndarray  #: (n_terms, 4, nel, nqp) Pa, viscous stresses of the Maxwell branches
+
+
+def step_load(law: SphereLaw, strain, state: State, dt: float) -> tuple[float, np.ndarray]:
+    """Algorithmic modulus (Pa) and history load vector (N) of a step dt (s).
+
+    The step stiffness is ``law.lame(modulus)``; the equilibrium of the
+    step is ``A u = b + f_external``.
+    """
+    prony = law.prony
+    decay, g = prony.step_factors(dt)
+    sig_old = stress(law.lam_r, law.mu_r, state.eps)
+    history = np.tensordot(decay, state.hist, axes=1) - np.sum(prony.moduli * g) * sig_old
+    return prony.algorithmic(dt), -strain.force(history)
+
+
+def step_update(law: SphereLaw, strain, state: State, dt: float, u: np.ndarray):
+    """New strain and internal variables after a step to displacement u."""
+    prony = law.prony
+    decay, g = prony.step_factors(dt)
+    eps = strain.strain(u)
+    d_sig = stress(law.lam_r, law.mu_r, eps - state.eps)
+    hist = decay[:, None, None, None] * state.hist + (prony.moduli * g)[:, None, None, None] * d_sig
+    return eps, hist
 
 
 class StepSystem:
@@ -99,17 +122,9 @@ class StepSystem:
 
     def advance(self, state: State, t: float, h0: float) -> tuple[State, NewtonInfo]:
         """Viscoelastic step from ``state`` to time t (s) and h0 (m)."""
-        prony, law, m = self.law.prony, self.law, self.model
-        dt = t - state.t
-        decay, g = prony.step_factors(dt)
-        modulus = prony.algorithmic(dt)
-        sig_old = stress(law.lam_r, law.mu_r, state.eps)
-        history = np.tensordot(decay, state.hist, axes=1) - np.sum(prony.moduli * g) * sig_old
-        b = -m.strain.force(history)
+        modulus, b = step_load(self.law, self.model.strain, state, t - state.t)
         u, info = self._solve(modulus, b, h0, state.u)
-        eps = m.strain.strain(u)
-        d_sig = stress(law.lam_r, law.mu_r, eps - state.eps)
-        hist = decay[:, None, None, None] * state.hist + (prony.moduli * g)[:, None, None, None] * d_sig
+        eps, hist = step_update(self.law, self.model.strain, state, t - state.t, u)
         return State(t, h0, u, eps, hist), info
 
     def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray):

@@ -1,0 +1,171 @@
+"""VTK export of the deformed sphere as a ParaView time series.
+
+One ``.vtu`` per selected step (quadratic ``triangle6`` cells, deformed
+points in the (r, z) plane with z = 0 as the third coordinate) and a
+``.pvd`` collection with the times. Point data: ``displacement`` (3
+components: u_r, u_z, 0; m), ``gap`` (distance to the counterface along
+z, m; on the surface the gap h), ``traction`` (p(h) on surface nodes,
+Pa, 0 elsewhere). Cell data (element means of the quadrature values):
+``stress_rr/zz/tt/rz`` and ``von_mises`` (Pa), and the internal variables
+``internal_k_rr/zz/tt/rz`` (Pa). The series is staged in a temporary
+folder and moved into place only when complete. Optionally a 3-D
+revolved surface (``revolved_*.vtp``) and an off-screen PNG of the
+contact zone (pyvista; skipped with a logged reason where the machine
+cannot render).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import meshio
+import numpy as np
+
+from fem.forms import stress
+
+__all__ = ["VtkSeries"]
+
+log = logging.getLogger(__name__)
+
+
+def _von_mises(s: np.ndarray) -> np.ndarray:
+    rr, zz, tt, rz = s
+    return np.sqrt(0.5 * ((rr - zz) ** 2 + (zz - tt) ** 2 + (tt - rr) ** 2) + 3.0 * rz**2)
+
+
+class VtkSeries:
+    """Collect selected steps of a run and write them as a .pvd series.
+
+    Parameters
+    ----------
+    out_dir
+        Destination folder (created; replaced entries on success).
+    every
+        Write every N-th accepted step (0: only ``at_h0``); the first and
+        last steps are always written.
+    at_h0
+        Nominal separations (m) to write (steps land on them).
+    revolve
+        Also write a 3-D revolved surface per written step.
+    png
+        Render the last written step's contact zone to ``contact.png``.
+    """
+
+    def __init__(self, out_dir, *, every: int = 10, at_h0=(), revolve=False, png=True):
+        self.out = Path(out_dir)
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.stage = Path(tempfile.mkdtemp(dir=self.out, prefix=".staging-"))
+        self.every, self.at_h0 = every, tuple(at_h0)
+        self.revolve, self.png = revolve, png
+        self.entries: list[tuple[float, str]] = []
+        self._last = None
+
+    def __call__(self, system, state, index: int) -> None:
+        want = (self.every and index % self.every == 0) or index == 0 or any(
+            abs(state.h0 - h) < 1e-15 for h in self.at_h0)
+        self._last = (system, state, index)
+        if want:
+            self._write(system, state, index)
+
+    def _fields(self, system, state):
+        m, law = system.model, system.law
+        basis = m.basis
+        u = state.u
+        ur, uz = u[basis.nodal_dofs[0]], u[basis.nodal_dofs[1]]
+        ur = np.concatenate((ur, u[basis.facet_dofs[0]]))
+        uz = np.concatenate((uz, u[basis.facet_dofs[1]]))
+        x = m.mesh.p
+        disp = np.column_stack((ur, uz, np.zeros_like(ur)))
+        gap = state.h0 + m.mirror * (x[1] + uz)
+        node_of_dof = np.full(basis.N, -1)
+        node_of_dof[basis.nodal_dofs[1]] = np.arange(basis.nodal_dofs.shape[1])
+        node_of_dof[basis.facet_dofs[1]] = basis.nodal_dofs.shape[1] + np.arange(basis.facet_dofs.shape[1])
+        surf_nodes = node_of_dof[m.surface]
+        gap[surf_nodes] = state.h0 + m.mirror * (m.surface_sag + u[m.surface])
+        trac = np.zeros_like(gap)
+        trac[surf_nodes], _ = m.traction.forces.traction(gap[surf_nodes])
+        modulus = law.prony.long_term
+        sig = stress(*law.lame(modulus), state.eps) + state.hist.sum(axis=0)
+        sig_cell = sig.mean(axis=-1)
+        cell = {f"stress_{c}": sig_cell[i] for i, c in enumerate(("rr", "zz", "tt", "rz"))}
+        cell["von_mises"] = _von_mises(sig).mean(axis=-1)
+        for k in range(state.hist.shape[0]):
+            hk = state.hist[k].mean(axis=-1)
+            for i, c in enumerate(("rr", "zz", "tt", "rz")):
+                cell[f"internal_{k}_{c}"] = hk[i]
+        return disp, {"displacement": disp, "gap": gap, "traction": trac}, cell
+
+    def _write(self, system, state, index: int) -> None:
+        m = system.model
+        disp, point, cell = self._fields(system, state)
+        pts = np.zeros((m.mesh.p.shape[1], 3))
+        pts[:, :2] = m.mesh.p.T + disp[:, :2]
+        cells = np.vstack((m.mesh.t, m.mesh.t2f + m.mesh.nvertices)).T
+        name = f"step_{index:05d}.vtu"
+        mesh = meshio.Mesh(pts, [("triangle6", cells)], point_data=point,
+                           cell_data={k: [v] for k, v in cell.items()})
+        mesh.write(self.stage / name)
+        self.entries.append((state.t, name))
+        if self.revolve:
+            self._revolved(pts, point, index)
+
+    def _revolved(self, pts, point, index: int) -> None:
+        try:
+            import pyvista as pv
+        except ImportError:
+            log.warning("pyvista not installed: no revolved output")
+            self.revolve = False
+            return
+        grid = pv.PolyData(pts[:, [0, 2, 1]].copy())  # (r, 0, z): revolve about z
+        for k, v in point.items():
+            grid.point_data[k] = v
+        vol = grid.extrude_rotate(resolution=48, angle=360.0, rotation_axis=(0, 0, 1), capping=False)
+        vol.save(self.stage / f"revolved_{index:05d}.vtp")
+
+    def close(self) -> Path:
+        """Write the last step (if not yet), the .pvd and the PNG; move into place."""
+        if self._last is not None and (not self.entries or self.entries[-1][0] != self._last[1].t):
+            self._write(*self._last)
+        lines = ['<?xml version="1.0"?>',
+                 '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+                 "  <Collection>"]
+        lines += [f'    <DataSet timestep="{t:.12g}" group="" part="0" file="{f}"/>'
+                  for t, f in self.entries]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        (self.stage / "sphere.pvd").write_text("\n".join(lines))
+        if self.png and self.entries:
+            self._render(self.stage / self.entries[-1][1], self.stage / "contact.png")
+        for old in self.out.glob("step_*.vtu"):
+            old.unlink()
+        for item in self.stage.iterdir():
+            os.replace(item, self.out / item.name)
+        shutil.rmtree(self.stage, ignore_errors=True)
+        return self.out / "sphere.pvd"
+
+    def abort(self) -> None:
+        """Drop the staged files (the series is complete or absent)."""
+        shutil.rmtree(self.stage, ignore_errors=True)
+
+    @staticmethod
+    def _render(vtu: Path, png: Path) -> None:
+        try:
+            os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+            import pyvista as pv
+
+            pv.OFF_SCREEN = True
+            grid = pv.read(vtu)
+            r_zoom = 1e-6
+            clip = grid.clip_box((0.0, r_zoom, -1.0, 0.5 * r_zoom, -1.0, 1.0), invert=False)
+            plotter = pv.Plotter(off_screen=True, window_size=(900, 500))
+            plotter.add_mesh(clip if clip.n_points else grid, scalars="von_mises", show_edges=True,
+                             cmap="viridis")
+            plotter.view_xy()
+            plotter.screenshot(str(png))
+            plotter.close()
+        except Exception as exc:  # rendering is a convenience: never fail the run
+            log.warning("no PNG rendered (this machine cannot render off-screen: %s)", exc)
