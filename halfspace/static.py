@@ -98,10 +98,14 @@ def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Eval
         return path  # a jump lands next to the minimum: not a smooth interior minimum
     golden = (np.sqrt(5) - 1) / 2
 
+    bracket = (lo, path[k], hi)
+
     def solve(h0: float) -> Evaluation:
-        w = (h0 - lo.h0) / (hi.h0 - lo.h0)
-        guess = path[k].u + (lo.u - path[k].u) * max(0, -w + 0.5) + (hi.u - path[k].u) * max(0, w - 0.5)
-        return newton(problem, guess, h0, tol=tol, max_iter=max_iter)[0]
+        # guess: u interpolated linearly in h0 between the bracketing points
+        i = 0 if (h0 - path[k].h0) * (lo.h0 - path[k].h0) > 0 else 1
+        a, b = bracket[i], bracket[i + 1]
+        w = (h0 - a.h0) / (b.h0 - a.h0)
+        return newton(problem, a.u + w * (b.u - a.u), h0, tol=tol, max_iter=max_iter)[0]
 
     a, b = lo.h0, hi.h0
     c, d = b - golden * (b - a), a + golden * (b - a)
