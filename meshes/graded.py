@@ -173,7 +173,9 @@ def _to_quadratic(m: MeshTri, radius: float) -> MeshTri2:
     arc = _arc_nodes(m, radius)
     q = MeshTri2.from_mesh(m)
     bf = m.boundary_facets()
-    on_arc = np.isin(m.facets[:, bf], arc).all(axis=0)
+    v = m.p[:, m.facets[:, bf]]
+    tol = 1e-12 * radius
+    on_arc = ~(np.all(np.abs(v[0]) <= tol, axis=0) | np.all(np.abs(v[1]) <= tol, axis=0))
     dofs = np.concatenate((arc, q.dofs.get_facet_dofs(bf[on_arc]).flatten()))
     x = q.doflocs.copy()
     r_arc = radius * x[0, dofs] / np.hypot(x[0, dofs], x[1, dofs])

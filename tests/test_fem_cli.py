@@ -1,0 +1,89 @@
+"""`vecontact fem` / `vecontact mesh` through subprocess: VTK read-back, exit codes."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import meshio
+import numpy as np
+import pytest
+
+SHORT = ["--set", "geometry.radius=2e-6", "--set", "drive.start=4e-9", "--set", "drive.turn=1.5e-9",
+         "--set", "fem.fine_radius=80e-9", "--set", "fem.growth=0.5",
+         "--set", "fem.max_element_size=0.4e-6", "--quiet", "--no-plots"]
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "vecontact", *args], capture_output=True, text=True,
+                          timeout=600)
+
+
+@pytest.fixture(scope="module")
+def fem_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("fem")
+    p = _run("fem", *SHORT, "--out", str(d / "out"), "--vtk", str(d / "vtk"), "--vtk-every", "3",
+             "--vtk-at", "2e-9", "--no-png")
+    assert p.returncode == 0, p.stderr
+    return d
+
+
+def test_vtk_series_reads_back(fem_run):
+    pvd = fem_run / "vtk" / "sphere.pvd"
+    entries = ET.parse(pvd).getroot().find("Collection").findall("DataSet")
+    times = np.array([float(e.get("timestep")) for e in entries])
+    assert len(times) >= 3 and np.all(np.diff(times) > 0)
+    with open(fem_run / "out" / "trajectory.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    traj = {float(r["t_s"]): float(r["h_center_m"]) for r in rows}
+    h0s = {float(r["t_s"]): float(r["h0_m"]) for r in rows}
+    assert any(abs(h - 2e-9) < 1e-18 for h in h0s.values())  # --vtk-at landed on a step
+    for e, t in zip(entries, times, strict=True):
+        m = meshio.read(fem_run / "vtk" / e.get("file"))
+        n = m.points.shape[0]
+        assert m.point_data["displacement"].shape == (n, 3)
+        assert m.point_data["gap"].shape == (n,) and m.point_data["traction"].shape == (n,)
+        ncell = len(m.cells[0].data)
+        for key in ("stress_rr", "stress_zz", "stress_tt", "stress_rz", "von_mises", "internal_0_zz"):
+            assert m.cell_data[key][0].shape == (ncell,)
+        # the pole: reference (0, 0), deformed by u_z
+        pole = np.argmin(np.hypot(*(m.points[:, :2] - m.point_data["displacement"][:, :2]).T))
+        t_key = min(traj, key=lambda k: abs(k - t))
+        assert m.point_data["gap"][pole] == pytest.approx(traj[t_key], rel=1e-9)
+
+
+def test_outputs_written(fem_run):
+    assert (fem_run / "out" / "summary.json").exists()
+    assert not list((fem_run / "vtk").glob(".staging-*"))
+
+
+def test_mesh_command(tmp_path):
+    p = _run("mesh", "--out", str(tmp_path / "m.vtu"))
+    assert p.returncode == 0, p.stderr
+    assert "min / max angle" in p.stdout
+    m = meshio.read(tmp_path / "m.vtu")
+    assert "triangle6" in m.cells_dict
+
+
+@pytest.mark.parametrize("setting, field", [
+    ("fem.poisson=0.5", "fem.poisson"),
+    ("fem.counterface='wall'", "fem.counterface"),
+    ("fem.relaxation='bulk'", "fem.relaxation"),
+    ("fem.pole_element_size=5e-9", "fem.pole_element_size"),
+    ("fem.sphere_radius=3e-6", "fem.sphere_radius"),
+])
+def test_bad_fem_settings_exit_2(setting, field):
+    p = _run("fem", "--set", setting, "--quiet", "--no-plots", "--out", "/tmp/never")
+    assert p.returncode == 2
+    assert field in p.stderr and "Traceback" not in p.stderr
+
+
+def test_non_convergence_exit_1(tmp_path):
+    p = _run("fem", *SHORT, "--set", "fem.max_iterations=1", "--out", str(tmp_path / "o"),
+             "--vtk", str(tmp_path / "v"), "--no-png")
+    assert p.returncode == 1
+    assert "h0 =" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "v" / "sphere.pvd").exists()
+    assert not list((tmp_path / "v").glob("*.vtu"))
