@@ -25,7 +25,8 @@ from vecontact.observables import summary
 
 def _line(name, r):
     s = summary(r)
-    print(f"{name:<28} pull-off {s['pull_off_force_N'] * 1e9:9.3f} nN  loop {s['dissipated_energy_J'] * 1e18:9.1f} aJ"
+    print(f"{name:<28} pull-off {s['pull_off_force_N'] * 1e9:9.3f} nN"
+          f"  loop {s['dissipated_energy_J'] * 1e18:9.1f} aJ"
           f"  a_max {s['max_contact_radius_m'] * 1e9:6.1f} nm  steps {len(r):5d}  {r.wall_time:7.1f} s"
           f"  dofs {r.settings['n_dofs']}")
     return s
