@@ -259,6 +259,21 @@ def test_a_killed_worker_costs_one_attempt_and_the_sweep_completes(tmp_path):
     _assert_complete_exactly_once(spec, out)
 
 
+def test_a_pool_that_broke_between_cases_is_rebuilt(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path))
+    tasks = [Task(p.key, p.case, "halfspace") for p in spec.points]
+    with ProcessExecutor(2) as ex:
+        first = list(ex.run(tasks[:1]))
+        idle = [psutil.Process(p.pid) for p in ex._pool._processes.values()]
+        for proc in idle:
+            proc.kill()
+        psutil.wait_procs(idle, timeout=10)
+        time.sleep(0.5)  # let the pool notice
+        rest = list(ex.run(tasks[1:]))
+    assert [o.status for o in first + rest] == ["ok"] * 4
+    assert sorted(o.key for o in rest) == sorted(t.key for t in tasks[1:])
+
+
 def test_exit_status_1_when_a_case_failed(tmp_path):
     sweep = _sweep_file(tmp_path, FAILING)
     proc = subprocess.run(

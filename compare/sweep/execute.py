@@ -80,7 +80,8 @@ class Outcome:
     """What running one task gave: a Result, or the error as data.
 
     Times: ``wall_time_s`` is the solver's own run time, ``elapsed_s``
-    the time inside :func:`run_point` (both s); ``started_at`` and
+    the time inside :func:`run_point` and ``cpu_s`` the CPU time of the
+    worker process during it (all s); ``started_at`` and
     ``finished_at`` are ISO 8601 UTC; ``worker`` is ``host:pid``.
     """
 
@@ -92,6 +93,7 @@ class Outcome:
     traceback: str | None = None
     wall_time_s: float | None = None
     elapsed_s: float | None = None
+    cpu_s: float | None = None
     worker: str | None = None
     started_at: str | None = None
     finished_at: str | None = None
@@ -108,7 +110,12 @@ def _worker_name() -> str:
 
 def run_point(task: Task) -> Outcome:
     """Run one task and return its Outcome; exceptions become failed outcomes."""
-    started, t0 = _now(), time.perf_counter()
+    started, t0, cpu0 = _now(), time.perf_counter(), time.process_time()
+
+    def spent() -> dict:
+        return {"elapsed_s": time.perf_counter() - t0, "cpu_s": time.process_time() - cpu0,
+                "finished_at": _now()}
+
     common = {"key": task.key, "worker": _worker_name(), "started_at": started}
     caught: list[warnings.WarningMessage] = []
     try:
@@ -122,11 +129,11 @@ def run_point(task: Task) -> Outcome:
         log.info("case %s failed: %s: %s", task.key, type(exc).__name__, exc)
         return Outcome(
             status="failed", error_type=type(exc).__name__, error=str(exc) or repr(exc), traceback=tb,
-            elapsed_s=time.perf_counter() - t0, finished_at=_now(), warnings=_distinct(caught), **common,
+            warnings=_distinct(caught), **spent(), **common,
         )
     return Outcome(
         status="ok", result=result, wall_time_s=result.wall_time, warnings=_distinct(caught),
-        elapsed_s=time.perf_counter() - t0, finished_at=_now(), **common,
+        **spent(), **common,
     )
 
 
@@ -218,24 +225,30 @@ class ProcessExecutor:
         queue, deaths, inflight = deque(tasks), Counter(), {}
         while queue or inflight:
             # fill free workers; a case whose worker died runs alone
+            broken = False
             while queue and len(inflight) < self.workers:
                 suspect_running = any(deaths[t.key] for t in inflight.values())
                 if suspect_running or (deaths[queue[0].key] and inflight):
                     break
                 task = queue.popleft()
-                inflight[self._pool.submit(run_point, task)] = task
-            done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-            if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                try:
+                    inflight[self._pool.submit(run_point, task)] = task
+                except BrokenProcessPool:  # broke since the last look: the task never ran
+                    queue.appendleft(task)
+                    broken = True
+                    break
+            if not broken:
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                broken = any(isinstance(f.exception(), BrokenProcessPool) for f in done)
+            if broken:
                 wait(inflight)  # a broken pool fails every future it holds
                 done = set(inflight)
-            broken = False
             for fut in done:
                 task = inflight.pop(fut)
                 exc = fut.exception()
                 if exc is None:
                     yield fut.result()
                 elif isinstance(exc, BrokenProcessPool):
-                    broken = True
                     deaths[task.key] += 1
                     if deaths[task.key] >= self.max_worker_deaths:
                         yield died(task, f"the worker process died {deaths[task.key]} times while "
@@ -289,6 +302,8 @@ class DaskExecutor:
                                        dashboard_address=None, silence_logs=logging.ERROR)
                 self.client = Client(cluster)
                 self._own = [self.client, cluster]
+        n = len(self.client.scheduler_info().get("workers", {}))
+        self.workers = n or self.workers  # what the cluster has now
         return self
 
     def __exit__(self, *exc) -> None:

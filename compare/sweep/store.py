@@ -159,6 +159,7 @@ class SweepStore:
             "overrides": jsonable(point.overrides),
             "wall_time_s": outcome.wall_time_s,
             "elapsed_s": outcome.elapsed_s,
+            "cpu_s": outcome.cpu_s,
             "worker": outcome.worker,
             "started_at": outcome.started_at,
             "finished_at": outcome.finished_at,
@@ -170,8 +171,15 @@ class SweepStore:
         }
         if outcome.result is not None:
             case_dir = self.cases_dir / point.key
-            write_outputs(outcome.result, case_dir, plots=False)
-            s = summary_dict(outcome.result)
+            try:
+                s = summary_dict(outcome.result)
+                write_outputs(outcome.result, case_dir, plots=False)
+            except OSError:
+                raise  # e.g. a full disk: stop the sweep, record nothing
+            except Exception as exc:  # a result that cannot be written is a failure too
+                record.update(status="failed", error_type=type(exc).__name__,
+                              error=f"could not write the case's outputs: {exc}")
+                return self._commit(point, record)
             jumps = s.get("jumps", [])
             ins = [j["h0_m"] for j in jumps if j["kind"] == "in"]
             outs = [j["h0_m"] for j in jumps if j["kind"] == "out"]
@@ -187,9 +195,14 @@ class SweepStore:
                 jumps=jumps,
                 case_dir=str(case_dir.relative_to(self.out)),
             )
+        return self._commit(point, record)
+
+    def _commit(self, point, record: dict[str, Any]) -> dict[str, Any]:
+        """Write the record (atomically): from now on the case is finished."""
         record["case"] = jsonable(point.case.to_dict())
+        record = jsonable(record)
         self.records_dir.mkdir(parents=True, exist_ok=True)
-        write_atomic_text(self.record_path(point.key), json.dumps(jsonable(record), indent=1) + "\n")
+        write_atomic_text(self.record_path(point.key), json.dumps(record, indent=1) + "\n")
         return record
 
     # -- the spec and the tables --------------------------------------------
