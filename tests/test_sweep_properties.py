@@ -160,7 +160,6 @@ def test_invalid_case_files_exit_2_in_run_and_in_a_sweep(d):
         assert code == 2 and err.startswith("vecontact: error:") and "Traceback" not in err
 
 
-@pytest.mark.xfail(reason="drive numbers accept booleans (vecontact.drive._finite: float(True) = 1.0)")
 def test_a_boolean_drive_speed_is_rejected():
     d = json.loads(json.dumps(BASE))
     d["drive"]["speed"] = True

@@ -36,6 +36,8 @@ KINDS = ("triangle", "path", "static")
 
 
 def _finite(field: str, value: float) -> float:
+    if isinstance(value, bool | str):  # float(True) = 1.0, float("1e-9") = 1e-9: not numbers here
+        raise CaseError(field, f"must be a finite number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):
