@@ -149,8 +149,9 @@ class ViscoelasticStepper:
     def _jump(self, state: _State, dt: float, h0_next: float):
         """Carry the state across a fold of the step problem by continuation."""
         problem, coeffs = self._problem(state, dt)
-        start, _ = newton(problem, state.ev.u, state.ev.h0, tol=self.newton_tol,
-                          max_iter=self.max_iter)
+        # for dt -> 0 the current state solves the step problem at its own h0
+        # (u_hist - c_eff q -> u): start there, even if it sits on the fold
+        start = problem.evaluate(state.ev.u, state.ev.h0)
         sense = 1.0 if h0_next > state.ev.h0 else -1.0
 
         def passed(point) -> bool:
