@@ -431,9 +431,11 @@ def test_bad_fem_settings(key, value, match):
 
 def test_fem_accepts_valid_settings():
     d = base()
-    d["fem"] = {"poisson": 0.0, "counterface": "sphere", "relaxation": "shear", "holder": "cap"}
+    d["fem"] = {"poisson": 0.0, "counterface": "sphere", "relaxation": "shear",
+                "holder": "equator"}
     f = Case.from_dict(d).fem
-    assert (f.poisson, f.counterface, f.relaxation, f.holder) == (0.0, "sphere", "shear", "cap")
+    assert (f.poisson, f.counterface, f.relaxation, f.holder) == (0.0, "sphere", "shear",
+                                                                   "equator")
 
 
 # -- round trips -----------------------------------------------------------------------------

@@ -390,7 +390,7 @@ class FemSettings:
     METHODS = ("condensed", "newton")
 
     def __post_init__(self) -> None:
-        nu = _number("fem.poisson", self.poisson)
+        nu = _number("fem.poisson", self.poisson, "a number in [0, 0.5)")
         if not 0.0 <= nu < 0.5:
             raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
         _choice("fem.counterface", self.counterface, ("flat", "sphere"))
@@ -401,10 +401,10 @@ class FemSettings:
             _positive(f"fem.{key}", getattr(self, key))
         for key in ("fine_radius", "max_element_size", "sphere_radius"):
             _optional_positive(f"fem.{key}", getattr(self, key))
-        g = _number("fem.growth", self.growth)
+        g = _number("fem.growth", self.growth, "a number in [0.02, 1]")
         if not 0.02 <= g <= 1.0:
             raise CaseError("fem.growth", f"must be in [0.02, 1]; got {g:g}")
-        t = _number("fem.gap_tol", self.gap_tol)
+        t = _number("fem.gap_tol", self.gap_tol, "a number in (0, 1]")
         if not 0.0 < t <= 1.0:
             raise CaseError("fem.gap_tol", f"must be in (0, 1]; got {t:g}")
         for key, lo, hi in (("refinements", 0, 3), ("max_iterations", 1, 10000),
