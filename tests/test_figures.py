@@ -94,7 +94,8 @@ def test_fig2_attraction_weakens_with_speed_and_the_rigid_body_is_weakest(figs):
     fig = figs[0][2]
     visco = _by_speed(fig)
     rigid = fig.select("rigid")[0]
-    for h0 in (1.5 * NM, 2 * NM, 3 * NM):
+    # beyond ~3 nm the speed effect (< 1e-3 relative) is below the step tolerance
+    for h0 in (1.0 * NM, 1.5 * NM, 2 * NM):
         forces = [_at(s, h0, "force_N") for s in visco]
         assert all(f < 0 for f in forces)
         assert all(np.diff(forces) > 0), (h0, forces)  # less attraction the faster

@@ -46,9 +46,6 @@ class FigureSettings:
         self.fig3_speeds = tuple(v * s for v in ((1, 5) if reduced else (1, 2, 5)))
         self.fig5_speed = 2 * s
         self.fig5_levels = tuple(NM * h for h in range(10, -11, -2))
-        #: static shapes at every level from elastic triangles (about 15 s more);
-        #: otherwise only the levels the static paths happen to save
-        self.fig5_elastic_shapes = not reduced
         self.fig6_turns = tuple(NM * h for h in ((-2.5, -10) if reduced else (0, -2.5, -5, -7.5, -10)))
         self.fig6_speed = 1 * s
         self.fig7_hamakers = (1e-20, 1e-19) if reduced else (1e-20, 5e-20, 1e-19)

@@ -120,7 +120,7 @@ def _profile_series(fig, result, kind, label, levels, z0, **params) -> int:
             continue
         panel = 0 if prof.branch[k] == APPROACH else 1
         fig.series.append(Series(
-            f"{label} h0 = {prof.h0[k] / NM:.0f} nm", kind,
+            f"{label} h0 = {prof.h0[k] / NM + 0.0:.0f} nm", kind,
             {"r_m": prof.r, "gap_m": prof.gap[k]},
             {**params, "h0_m": float(np.round(prof.h0[k] / NM, 9) * NM), "branch": prof.branch[k]},
             panel=panel,
@@ -132,31 +132,41 @@ def _profile_series(fig, result, kind, label, levels, z0, **params) -> int:
 def figure_5(*, reduced: bool = False, cache: RunCache | None = None, fem: bool = False) -> FigureData:
     """Surface shapes h(r) every 2 nm at 2 um/s, A = 1e-19 J; static shapes.
 
-    Static shapes come from elastic bodies (E_inf, E_0) driven by the same
-    triangle: with no creep the time-stepped solution is the equilibrium
-    path, and it saves profiles at the same h0 levels. If such a run
-    fails (or in reduced mode), the profiles of the static path are used
-    where it has them.
+    The static shapes (E_inf and E_0) are the profiles the static paths
+    of figures 3 and 4 save at the same h0 levels. Where a static path
+    has too few of them, an elastic body (E_inf or E_0) is driven by the
+    same triangle instead: with no creep the time-stepped solution follows
+    the equilibrium path and saves every level.
     """
     st, cache = _setup(reduced, cache)
     fig = FigureData(5, "Surface shapes at 2 um/s, A = 1e-19 J", "r_m", "gap_m", "radius r (nm)",
                      "local separation h(r) (nm)", panels=("loading", "unloading"),
                      xlim=(0, 700), ylim=(0, 12))
-    z0 = published_case(st, hamaker=A_HIGH, speed=st.fig5_speed).forces.z0
     v = st.fig5_speed
-    r = try_run(cache, published_case(st, hamaker=A_HIGH, speed=v), fig.notes, _speed_label(v))
+    case = published_case(st, hamaker=A_HIGH, speed=v)
+    r = try_run(cache, case, fig.notes, _speed_label(v))
     if r is not None:
-        _profile_series(fig, r, "viscoelastic", _speed_label(v), st.fig5_levels, z0, speed_m_s=v)
+        _profile_series(fig, r, "viscoelastic", _speed_label(v), st.fig5_levels, case.forces.z0,
+                        speed_m_s=v)
+    want = 2 * len(st.fig5_levels) - 1  # the turning level is saved once
     for modulus in (E_INF, E_0):
-        elastic = published_case(st, hamaker=A_HIGH, speed=v).with_overrides({"material": {"E": modulus}})
         label = f"static E = {modulus / 1e9:g} GPa"
-        res = try_run(cache, elastic, fig.notes, f"{label} (elastic triangle)") \
-            if st.fig5_elastic_shapes else None
-        if res is None:
-            res = try_run(cache, published_case(st, hamaker=A_HIGH, static_modulus=modulus),
-                          fig.notes, label)
-        if res is not None:
-            _profile_series(fig, res, "static", label, st.fig5_levels, z0, modulus_Pa=modulus)
+        trial = FigureData(5, "", "r_m", "gap_m", "", "", panels=fig.panels)
+        res = try_run(cache, published_case(st, hamaker=A_HIGH, static_modulus=modulus),
+                      fig.notes, label)
+        n = 0 if res is None else _profile_series(trial, res, "static", label, st.fig5_levels,
+                                                  case.forces.z0, modulus_Pa=modulus)
+        if n < want:  # the static path saved too few levels: step an elastic body instead
+            elastic = case.with_overrides({"material": {"E": modulus}})
+            res = try_run(cache, elastic, fig.notes, f"{label} (elastic body, same triangle)")
+            if res is not None:
+                alt = FigureData(5, "", "r_m", "gap_m", "", "", panels=fig.panels)
+                if _profile_series(alt, res, "static", label, st.fig5_levels, case.forces.z0,
+                                   modulus_Pa=modulus) > n:
+                    trial = alt
+        fig.series += trial.series
+        if len(trial.series) < want:
+            fig.notes.append(f"{label}: shapes at {len(trial.series)} of {want} h0 levels only")
     return fig
 
 

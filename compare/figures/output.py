@@ -62,7 +62,9 @@ def plot_figure(fig: FigureData, path: str | Path) -> Path:
     n = len(fig.panels)
     f, axes = plt.subplots(1, n, figsize=(6.2 * n, 4.4), dpi=110, squeeze=False)
     axes = axes[0]
-    for k, s in enumerate(fig.series):
+    seen: set[tuple[int, str]] = set()
+    hues = {a: i for i, a in enumerate(dict.fromkeys(s.params.get("hamaker_J") for s in fig.series))}
+    for s in fig.series:
         ax = axes[s.panel]
         style = dict(STYLES.get(s.kind, {}))
         if s.kind == "static" and "modulus_Pa" in s.params and s.params["modulus_Pa"] > 5e9:
@@ -70,13 +72,19 @@ def plot_figure(fig: FigureData, path: str | Path) -> Path:
             style["ls"] = "-."
         x = np.asarray(s.data[fig.x], float) * fig.xscale
         y = np.asarray(s.data[fig.y], float) * fig.yscale
-        if fig.number == 7 and s.kind == "static":
-            ax.axhline(y[0], ls="--", lw=1, color=f"C{k // 2}", label=s.label)
-            continue
+        label = s.label
         if fig.number == 7 and s.kind != "fem":
-            style.update(marker="o", ms=4, color=f"C{k // 2}")
-        label = s.label if (s.kind != "static" or s.params.get("branch") in (None, "approach")
-                            or fig.number != 5) else None
+            color = f"C{hues[s.params.get('hamaker_J')]}"
+            if s.kind == "static":
+                ax.axhline(y[0], ls="--", lw=1, color=color, label=s.label)
+                continue
+            style.update(marker="o", ms=4, color=color)
+        if fig.number == 5:  # one legend entry per curve family; colour by h0 level
+            group = s.label.split(" h0")[0]
+            label = None if (s.panel, group) in seen else f"{group} (h0 every 2 nm)"
+            seen.add((s.panel, group))
+            if s.kind == "viscoelastic":
+                style["color"] = plt.cm.viridis(0.5 + s.params["h0_m"] / 2.2e-8)
         ax.plot(x, y, label=label, **style)
     for i, ax in enumerate(axes):
         ax.set_xlabel(fig.xlabel)
