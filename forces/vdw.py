@@ -116,9 +116,10 @@ class VanDerWaals:
 
     def pressure(self, h: ArrayLike) -> NDArray:
         """Pressure ``p(h)``, Pa, positive = repulsive; ``h`` in m (> 0)."""
-        inv3 = (1.0 / np.asarray(h, dtype=float)) ** 3
-        z3 = self.z0**3
-        return self.hamaker / (6.0 * math.pi) * inv3 * ((z3 * inv3) ** 2 - 1.0)
+        inv = 1.0 / np.asarray(h, dtype=float)
+        inv3 = inv * inv * inv
+        x3 = self.z0**3 * inv3
+        return self.hamaker / (6.0 * math.pi) * inv3 * (x3 * x3 - 1.0)
 
     def traction(self, gap: ArrayLike) -> tuple[NDArray, NDArray]:
         """Return ``(p, dp/dh)`` at separation ``gap`` (m): Pa and Pa/m.

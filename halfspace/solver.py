@@ -150,11 +150,15 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
     breaks = np.union1d(tk[1:], profiles[~near]) / T
     breaks = breaks[breaks > 0]
 
-    def h0_of_t(t: float) -> float:
-        return float(drive.h0(t * T)) / z0
+    tk_model, hk_model = tk / T, hk / z0
+    slopes = np.diff(hk_model) / np.diff(tk_model)
 
-    def rate_of_t(t: float) -> float:
-        return drive.rate(t * T) * T / z0
+    def h0_of_t(t: float) -> float:
+        return float(np.interp(t, tk_model, hk_model))
+
+    def rate_of_t(t: float) -> float:  # dh0/dt on the segment starting at t
+        i = min(max(int(np.searchsorted(tk_model, t, side="right")) - 1, 0), len(slopes) - 1)
+        return float(slopes[i])
 
     records = stepper.run(h0_of_t, rate_of_t, breaks, tk[1:-1] / T, hk[0] / z0,
                           progress=progress, to_si_time=T, to_si_length=z0)
