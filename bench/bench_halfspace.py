@@ -8,8 +8,8 @@ Run: ``python bench/bench_halfspace.py [--quick]``
 2. ``--method picard`` at the published settings (300 points x 6 nm,
    0.01 nm drive steps) on the same case: time, accuracy, and the
    speed-up of the default method.
-3. Time per step against grid size (100 to 2000 points, uniform grid,
-   fixed 0.2 nm drive steps over the same loop).
+3. Time per step against grid size (100 to 2000 points, uniform grid
+   over 1.8 um, the default adaptive steps over the same loop).
 4. Peak memory (resident set size) of the process.
 
 All runs happen in this one process, one after the other, so the ratios
@@ -43,7 +43,6 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="skip Picard and N = 2000")
     args = parser.parse_args()
     base = default_case()
-    ell = math.sqrt(base.radius * base.forces.z0)
 
     default, wall, cpu = timed(base, repeat=3)
     s = default.settings
@@ -71,22 +70,22 @@ def main() -> None:
               f"{100 * (f_p / f_ref - 1):+.3f} % vs refined")
         print(f"speed-up : default vs picard  wall x{p_wall / wall:.1f}  cpu x{p_cpu / cpu:.1f}")
 
-    print("\ntime per step vs grid size (uniform grid over 1.8 um, 0.2 nm drive steps):")
-    print(f"{'N':>6} {'build s':>8} {'solve s':>8} {'ms/step':>8} {'LU':>5}")
+    print("\ntime per step vs grid size (uniform grid over 1.8 um, adaptive steps):")
+    print(f"{'N':>6} {'build s':>8} {'solve s':>8} {'steps':>6} {'ms/step':>8} {'LU':>5} "
+          f"{'pull-off nN':>12}")
     sizes = (100, 200, 500, 1000) if args.quick else (100, 200, 500, 1000, 2000)
     for n in sizes:
         case = base.with_overrides({"numerics.grid": "uniform", "numerics.n_points": n,
-                                    "numerics.dr": 1.8e-6 / n, "numerics.drive_step": 0.2e-9,
-                                    "numerics.pressure_order": 1})
+                                    "numerics.dr": 1.8e-6 / n, "numerics.pressure_order": 1})
         w = time.perf_counter()
         from halfspace.model import build_model
 
         build_model(case)
         build = time.perf_counter() - w
         result, solve_wall, _ = timed(case)
-        print(f"{n:>6} {build:>8.2f} {solve_wall:>8.2f} {1e3 * solve_wall / len(result):>8.2f} "
-              f"{result.diagnostics['n_factorizations']:>5}")
-    del ell
+        print(f"{n:>6} {build:>8.2f} {solve_wall:>8.2f} {len(result):>6} "
+              f"{1e3 * solve_wall / len(result):>8.2f} {result.diagnostics['n_factorizations']:>5} "
+              f"{pull_off_force(result) * 1e9:>12.3f}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"\npeak memory (RSS) {peak:.0f} MB")
 
