@@ -110,10 +110,11 @@ def case_verdicts(cmp: Comparison, scope: str = "case") -> list[Verdict]:
             continue
         ok = abs(m.value) <= rule.threshold
         signed = rule.metric in ("pull_off", "dissipation", "max_contact_radius") or "shift" in rule.metric
-        how = (("above" if m.value > 0 else "below") + f" the {cmp.reference}") if signed else \
-            f"from the {cmp.reference}"
-        sentence = (f"half-space {rule.label} {'within' if ok else 'off by'} "
-                    f"{rule.format(abs(m.value))} {how} (threshold {limit})")
+        if signed:
+            how = f"is {rule.format(abs(m.value))} {'above' if m.value > 0 else 'below'} the {cmp.reference}"
+        else:
+            how = f"differs by {rule.format(abs(m.value))} from the {cmp.reference}"
+        sentence = f"half-space {rule.label} {how} ({'within' if ok else 'outside'} the {limit} threshold)"
         out.append(Verdict(scope, rule.label, rule.format(m.value), limit,
                            "agrees" if ok else "differs", sentence))
     return out
