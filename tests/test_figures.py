@@ -169,3 +169,33 @@ def test_fig7_adhesion_rises_with_speed_and_tends_to_the_static_value(figs):
     force = {a: float(np.interp(10 * UM_S, s.data["speed_m_s"], s.data["pull_off_N"]))
              for a, s in curves.items()}
     assert at[high] < at[low] and force[high] > force[low]
+
+
+def test_fem_points_come_from_the_fem_solver_given(tmp_path):
+    import dataclasses
+
+    from foundation_helpers import synthetic_result
+
+    from compare.figures import figure_3, figure_7
+
+    def fem(case):
+        return dataclasses.replace(synthetic_result(case, lag=3e-9), solver="fem", method="stand-in")
+
+    cache = RunCache({"halfspace": lambda case: synthetic_result(case), "fem": fem})
+    fig3 = figure_3(reduced=True, cache=cache, fem=True)
+    (loop,) = fig3.select("fem")
+    assert loop.params["speed_m_s"] == UM_S and len(loop) > 100
+    fig7 = figure_7(reduced=True, cache=cache, fem=True)
+    (point,) = fig7.select("fem")
+    expected = -fem(_case_1um()).force[fem(_case_1um()).on_branch(RETRACT)].min()
+    assert point.data["pull_off_N"][0] == pytest.approx(expected, rel=1e-12)
+    # without a FEM in the table the figure says why the points are missing
+    fig = figure_3(reduced=True, cache=RunCache({"halfspace": lambda case: synthetic_result(case)}),
+                   fem=True)
+    assert not fig.select("fem") and any("FEM 1 um/s: not drawn" in n for n in fig.notes)
+
+
+def _case_1um():
+    from compare.figures import REDUCED, published_case
+
+    return published_case(REDUCED, hamaker=1e-19, speed=UM_S)
