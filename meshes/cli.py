@@ -6,12 +6,16 @@ import argparse
 
 __all__ = ["register"]
 
+MESH_SUFFIXES = (".vtu", ".msh", ".xdmf")
+
 
 def register(subparsers) -> None:
     from vecontact.cli import add_case_arguments
 
-    p = subparsers.add_parser("mesh", help="write the FEM sphere mesh of a case (.vtu/.msh/.xdmf)")
-    add_case_arguments(p, out_default="sphere-mesh.vtu")
+    p = subparsers.add_parser("mesh", help="write the FEM sphere mesh of a case (.vtu/.msh/.xdmf)",
+                          description="Build the graded sphere mesh of a case and write it: "
+                          "--out is a folder (sphere-mesh.vtu inside) or a .vtu/.msh/.xdmf file.")
+    add_case_arguments(p)
     p.set_defaults(func=_run)
 
 
@@ -29,7 +33,17 @@ def _run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     m = build_sphere_mesh(spec)
     seconds = time.perf_counter() - start
-    path = save_mesh(m, args.out, radius=spec.sphere_radius)
+    from pathlib import Path
+
+    from vecontact.errors import CaseError
+
+    path = Path(args.out)
+    if path.suffix not in MESH_SUFFIXES:
+        if path.suffix:
+            raise CaseError("--out", f"a mesh file ends in {', '.join(MESH_SUFFIXES)}, or name a "
+                                     f"folder; got {path}")
+        path = path / "sphere-mesh.vtu"  # a folder, like every other subcommand's --out
+    path = save_mesh(m, path, radius=spec.sphere_radius)
     if not args.quiet:
         print(f"  sphere radius            {spec.sphere_radius * 1e6:.4g} um")
         print(f"  fine radius              {spec.fine_radius * 1e9:.4g} nm")

@@ -65,6 +65,11 @@ def test_mesh_command(tmp_path):
     assert "min / max angle" in p.stdout
     m = meshio.read(tmp_path / "m.vtu")
     assert "triangle6" in m.cells_dict
+    folder = _run("mesh", "--quiet", "--out", str(tmp_path / "dir"))  # --out as a folder
+    assert folder.returncode == 0, folder.stderr
+    assert "triangle6" in meshio.read(tmp_path / "dir" / "sphere-mesh.vtu").cells_dict
+    bad = _run("mesh", "--out", str(tmp_path / "m.txt"))
+    assert bad.returncode == 2 and "--out" in bad.stderr and "Traceback" not in bad.stderr
 
 
 @pytest.mark.parametrize("setting, field", [
