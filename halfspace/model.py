@@ -189,7 +189,8 @@ FAST_EDGE = 0.5
 def discretization(case: Case) -> tuple[int, float]:
     """Pressure order and finest spacing dr (m) for the case (auto rules).
 
-    Fast drives (the edge cannot relax): quadratic pressure with ``dr =
+    Fast drives (the edge cannot relax; judged on the slowest segment, a
+    hold counting as speed 0): quadratic pressure with ``dr =
     min(sqrt(R z0)/12, 0.4 x_edge(E_0))``. Slow, static or elastic
     (relaxed edge, which quadratic interpolation of the steep edge
     pressure traps at nodes): linear pressure with ``dr = min(sqrt(R
@@ -200,12 +201,14 @@ def discretization(case: Case) -> tuple[int, float]:
     z0, gamma = case.forces.z0, case.work_of_adhesion
     ell = math.sqrt(case.radius * z0)
     x_relaxed = edge_zone_width(mat.E_inf, z0, gamma)
-    speed = 0.0
+    speed = 0.0  # the slowest motion of the drive; a hold longer than tau/10 is speed 0
+    tau = float(mat.taus.max()) if len(mat.taus) else 0.0
     if not (case.drive.is_static or mat.is_elastic):
-        _, hk = case.drive.knots()
-        tk, _ = case.drive.knots()
-        speed = float(np.max(np.abs(np.diff(hk) / np.diff(tk))))
-    fast = speed * (mat.taus.max() if len(mat.taus) else 0.0) >= FAST_EDGE * x_relaxed
+        tk, hk = case.drive.knots()
+        dt, dh = np.diff(tk), np.abs(np.diff(hk))
+        long_hold = (dh == 0) & (dt >= 0.1 * tau)
+        speed = 0.0 if long_hold.any() else float(np.min((dh / dt)[dh > 0]))
+    fast = speed * tau >= FAST_EDGE * x_relaxed
     if num.grid == "uniform":
         order = num.pressure_order or 1
         return order, num.dr if num.dr is not None else 6e-9

@@ -186,3 +186,35 @@ def test_grid_convergence_quadratic_pressure():
     err12, err24 = (abs(values[k] - values[48]) for k in (12, 24))
     assert err12 < 2e-3 * values[48]
     assert err24 < err12 / 4
+
+
+def test_two_identical_creep_terms_equal_one():
+    """C(t) with two halves of one Kelvin-Voigt term is the same material."""
+    drive = {"kind": "triangle", "start": 10e-9, "turn": -2e-9, "speed": 2e-6}
+    one = case(drive=drive)
+    E_1 = one.material.terms[0].modulus
+    two = case(drive=drive, material={"E_0": 1e10, "terms": [{"E": 2 * E_1, "tau": 1e-3},
+                                                             {"E": 2 * E_1, "tau": 1e-3}]})
+    a, b = halfspace.solve(one), halfspace.solve(two)
+    assert pull_off_force(b) == pytest.approx(pull_off_force(a), rel=1e-9)
+    assert dissipated_energy(b) == pytest.approx(dissipated_energy(a), rel=1e-9)
+
+
+def test_hold_in_contact_relaxes_to_the_static_e_inf_state():
+    """Approach into contact, hold 50 tau: the force relaxes monotonically to
+    the static E_inf equilibrium at that h0 (creep at fixed h0)."""
+    h_hold = -3e-9
+    c = case(drive={"kind": "path", "points": [[0.0, 10e-9], [13e-3, h_hold], [63e-3, h_hold]]})
+    res = halfspace.solve(c)
+    force = res.force[res.t >= 13e-3 - 1e-12]
+    # monotonic up to the Newton tolerance (1e-6 z0 in u: ~1e-9 of the force)
+    assert np.all(np.diff(force) <= 1e-6 * np.abs(force).max())
+    assert force[-1] < 0.5 * force[0]  # the contact relaxed (softened) substantially
+    # the static E_inf contact branch at the same h0 (end of the static approach)
+    still = halfspace.solve(static(10e-9, h_hold, numerics={"pressure_order": 1,
+                                                            "dr": res.settings["dr_min_m"]}))
+    relaxed = still.force[still.on_branch(APPROACH)][-1]
+    # 50 tau of creep leaves nothing of the transient; what remains (measured
+    # 2.5e-4) is the grid-scale metastability of the contact edge, whose rest
+    # position depends on the path by a fraction of dr
+    assert res.force[-1] == pytest.approx(relaxed, rel=1e-3)
