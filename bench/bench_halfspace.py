@@ -44,7 +44,8 @@ def main() -> None:
     args = parser.parse_args()
     base = default_case()
 
-    default, wall, cpu = timed(base, repeat=3)
+    default, wall, cpu = timed(base, repeat=5)
+    rss_default = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     s = default.settings
     print(f"default  : wall {wall:.3f} s  cpu {cpu:.3f} s  steps {len(default)}  "
           f"N {s['n_points']}  dr {s['dr_min_m'] * 1e9:.2f} nm  order {s['pressure_order']}  "
@@ -87,7 +88,8 @@ def main() -> None:
               f"{1e3 * solve_wall / len(result):>8.2f} {result.diagnostics['n_factorizations']:>5} "
               f"{pull_off_force(result) * 1e9:>12.3f}")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"\npeak memory (RSS) {peak:.0f} MB")
+    print(f"\npeak memory (RSS): {rss_default:.0f} MB after the default runs, {peak:.0f} MB "
+          f"after all (N = 2000 included)")
 
 
 if __name__ == "__main__":

@@ -216,7 +216,8 @@ def newton(
         # remaining error ~ next update: size * ratio for linear convergence
         ratio = min(size / previous, 0.9) if previous else 0.0
         remaining = alpha * size * ratio / (1 - ratio) if previous else alpha * size
-        if alpha == 1.0 and remaining < tol:
+        # both: a stale Jacobian can make updates small while a mode is still off
+        if alpha == 1.0 and remaining < tol and np.abs(ev.residual).max() < tol:
             return ev, _info(it, ev, cache)
         previous = size if alpha == 1.0 else None
         fresh = False

@@ -86,8 +86,9 @@ def test_elastic_timed_drive_reproduces_static_curve():
     timed = halfspace.solve(case(material=elastic, drive={"kind": "triangle", "start": 10e-9,
                                                            "turn": -4e-9, "speed": 1e-6}))
     still = halfspace.solve(static(10e-9, -4e-9, material=elastic))
+    turn = still.h0 == still.h0.min()  # the turning point ends approach, starts retract
     for branch in (APPROACH, RETRACT):
-        a, b = timed.on_branch(branch), still.on_branch(branch)
+        a, b = timed.on_branch(branch), still.on_branch(branch) | turn
         order = np.argsort(still.h0[b])
         ref = np.interp(timed.h0[a], still.h0[b][order], still.force[b][order])
         far = np.abs(timed.h0[a] - 2.4e-9) > 0.6e-9  # away from the jumps

@@ -315,7 +315,7 @@ class Numerics:
     step_tol: float = 4e-12  #: m, local error tolerance of adaptive steps
     max_drive_step: float = 0.5e-9  #: m
     drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
-    newton_tol: float = 1e-6  # relative to z0
+    newton_tol: float = 1e-5  # relative to z0 (5 fm for z0 = 0.5 nm)
     max_iterations: int = 60
     picard_mixing: float = 0.1  # largest Picard mixing parameter
     picard_min_iterations: int = 20
