@@ -159,7 +159,7 @@ def _curve_metrics(test: Result, ref: Result, attr: str, key: str, scale: float 
     """
     unit = "" if scale else "m"
     norm = scale or 1.0
-    out, worst, sq, span = [], None, 0.0, 0.0
+    out, worst, where, sq, span = [], None, "", 0.0, 0.0
     for branch in BRANCHES:
         names = [f"{key}_max_{branch}"] + ([f"{key}_rms_{branch}"] if rms else [])
         diff = _branch_difference(test, ref, branch, attr)
@@ -168,9 +168,12 @@ def _curve_metrics(test: Result, ref: Result, attr: str, key: str, scale: float 
             continue
         x, d, _ = diff
         note = f"h0 {x[0] * 1e9:.3g} .. {x[-1] * 1e9:.3g} nm"
-        big = float(np.max(np.abs(d)))
-        out.append(Metric(names[0], big / norm, unit, absolute=big, reference=scale, note=note))
-        worst = big if worst is None else max(worst, big)
+        k = int(np.argmax(np.abs(d)))
+        big = float(abs(d[k]))
+        out.append(Metric(names[0], big / norm, unit, absolute=big, reference=scale,
+                          note=f"{note}; largest at h0 = {x[k] * 1e9:.3g} nm"))
+        if worst is None or big > worst:
+            worst, where = big, f"largest at h0 = {x[k] * 1e9:.3g} nm ({branch})"
         if rms:
             r = _rms(x, d)
             out.append(Metric(names[1], r / norm, unit, absolute=r, reference=scale, note=note))
@@ -179,8 +182,7 @@ def _curve_metrics(test: Result, ref: Result, attr: str, key: str, scale: float 
     head_names = [f"{key}_max"] + ([f"{key}_rms"] if rms else [])
     if worst is None:
         return [_undefined(n, "the runs share no h0 range", unit) for n in head_names] + out
-    head = [Metric(head_names[0], worst / norm, unit, absolute=worst, reference=scale,
-                   note="largest over both branches")]
+    head = [Metric(head_names[0], worst / norm, unit, absolute=worst, reference=scale, note=where)]
     if rms:
         r = float(np.sqrt(sq / span))
         head.append(Metric(head_names[1], r / norm, unit, absolute=r, reference=scale,
