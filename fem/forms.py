@@ -73,7 +73,7 @@ class StrainOperator:
             f = phi[0]
             cols = np.broadcast_to(basis.element_dofs[i][:, None], (nel, nqp))
             g = f.grad  # (2 comps, 2 derivs, nel, nqp)
-            vals = (g[0, 0], g[1, 1], f.value[0] / r, g[0, 1] + g[1, 0])
+            vals = (g[0, 0], g[1, 1], np.asarray(f)[0] / r, g[0, 1] + g[1, 0])
             for c in range(4):
                 comps[c].append((vals[c].ravel(), cols.ravel()))
         n = basis.N

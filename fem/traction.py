@@ -65,7 +65,7 @@ class SurfaceTraction:
                  mirror: float, intorder: int = 8):
         fb = FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder)
         nf, nq = fb.dx.shape
-        x = fb.global_coordinates().value  # (2, nf, nq)
+        x = np.asarray(fb.global_coordinates())  # (2, nf, nq)
         self.r = x[0].ravel()
         self.sag = sphere_sag(self.r, sphere_radius)
         nz = np.abs(fb.normals[1]).ravel()
@@ -76,7 +76,7 @@ class SurfaceTraction:
         rows, cols, vals = [], [], []
         q = np.arange(nf * nq).reshape(nf, nq)
         for i, phi in enumerate(fb.basis):
-            v = phi[0].value[1]  # z component of local function i
+            v = np.asarray(phi[0])[1]  # z component of local function i
             g = local[fb.element_dofs[i]]
             ok = (g >= 0)[:, None] & (v != 0.0)
             rows.append(q[ok])

@@ -97,7 +97,8 @@ def _coarse(radius: float, n_arc: int = 16) -> MeshTri:
     p = np.vstack(pts)
     t = Delaunay(p).simplices
     # drop slivers on the (convex) hull that Delaunay may create
-    area = 0.5 * np.abs(np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]))
+    e1, e2 = p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     t = t[area > 1e-6 * s**2]
     return MeshTri(np.ascontiguousarray(p.T * radius), np.ascontiguousarray(t.T.astype(np.int64)))
 

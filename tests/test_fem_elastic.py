@@ -71,7 +71,7 @@ def _lame_error(n: int) -> tuple[float, float]:
     Ac = P_IN * A_IN**3 / (B_OUT**3 - A_IN**3) * (1 - 2 * NU) / E
     Bc = P_IN * A_IN**3 * B_OUT**3 / (B_OUT**3 - A_IN**3) * (1 + NU) / (2 * E)
     uh = ib.interpolate(u)
-    x = ib.global_coordinates().value
+    x = np.asarray(ib.global_coordinates())
     rho = np.hypot(x[0], x[1])
     ur = Ac * rho + Bc / rho**2
     ex = np.stack((ur * x[0] / rho, ur * x[1] / rho))
