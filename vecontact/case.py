@@ -88,6 +88,26 @@ def _positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
     return value
 
 
+def _interval(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
+    """A number in [lo, hi] (or (lo, hi] with ``open_lo``)."""
+    text = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+    v = _number(name, value, f"a number in {text}")
+    if not ((lo < v) if open_lo else (lo <= v)) or not v <= hi:
+        raise CaseError(name, f"must be in {text}; got {v:g}")
+    return v
+
+
+def _integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
+    """An integer >= lo (and <= hi when given); booleans are not integers."""
+    ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
+    if hi is None:
+        if not ok:
+            raise CaseError(name, f"must be an integer >= {lo}; got {value!r}")
+    elif not (ok and value <= hi):
+        raise CaseError(name, f"must be an integer in [{lo}, {hi}]; got {value!r}")
+    return value
+
+
 def _optional_positive(name: str, value: Any) -> float | None:
     return None if value is None else _positive(name, value)
 
@@ -334,22 +354,12 @@ class Numerics:
                 object.__setattr__(self, key, _positive(f"numerics.{key}", v))
         for key in ("step_tol", "max_drive_step", "newton_tol", "profile_spacing"):
             object.__setattr__(self, key, _positive(f"numerics.{key}", getattr(self, key)))
-        if self.n_points is not None and (
-            not isinstance(self.n_points, int) or isinstance(self.n_points, bool)
-            or not 10 <= self.n_points <= 20000
-        ):
-            raise CaseError("numerics.n_points", f"must be an integer in [10, 20000]; got {self.n_points!r}")
-        for key, lo in (("max_iterations", 1), ("picard_min_iterations", 1),
-                        ("picard_max_iterations", 1)):
-            v = getattr(self, key)
-            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-                raise CaseError(f"numerics.{key}", f"must be an integer >= {lo}; got {v!r}")
-        g = _number("numerics.growth", self.growth, "a number in [1, 2]")
-        if not 1.0 <= g <= 2.0:
-            raise CaseError("numerics.growth", f"must be in [1, 2]; got {g:g}")
-        m = _number("numerics.picard_mixing", self.picard_mixing, "a number in (0, 1]")
-        if not 0 < m <= 1:
-            raise CaseError("numerics.picard_mixing", f"must be in (0, 1]; got {m:g}")
+        if self.n_points is not None:
+            _integer("numerics.n_points", self.n_points, 10, 20000)
+        for key in ("max_iterations", "picard_min_iterations", "picard_max_iterations"):
+            _integer(f"numerics.{key}", getattr(self, key), 1)
+        _interval("numerics.growth", self.growth, 1.0, 2.0)
+        _interval("numerics.picard_mixing", self.picard_mixing, 0.0, 1.0, open_lo=True)
         if self.r_fine is not None and self.r_max is not None and self.r_fine > self.r_max:
             raise CaseError(
                 "numerics.r_fine",
@@ -401,17 +411,11 @@ class FemSettings:
             _positive(f"fem.{key}", getattr(self, key))
         for key in ("fine_radius", "max_element_size", "sphere_radius"):
             _optional_positive(f"fem.{key}", getattr(self, key))
-        g = _number("fem.growth", self.growth, "a number in [0.02, 1]")
-        if not 0.02 <= g <= 1.0:
-            raise CaseError("fem.growth", f"must be in [0.02, 1]; got {g:g}")
-        t = _number("fem.gap_tol", self.gap_tol, "a number in (0, 1]")
-        if not 0.0 < t <= 1.0:
-            raise CaseError("fem.gap_tol", f"must be in (0, 1]; got {t:g}")
+        _interval("fem.growth", self.growth, 0.02, 1.0)
+        _interval("fem.gap_tol", self.gap_tol, 0.0, 1.0, open_lo=True)
         for key, lo, hi in (("refinements", 0, 3), ("max_iterations", 1, 10000),
                             ("surface_order", 2, 20)):
-            v = getattr(self, key)
-            if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
-                raise CaseError(f"fem.{key}", f"must be an integer in [{lo}, {hi}]; got {v!r}")
+            _integer(f"fem.{key}", getattr(self, key), lo, hi)
 
 
 def _check_keys(section: str, d: Any, allowed: tuple[str, ...]) -> None:
