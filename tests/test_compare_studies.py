@@ -101,6 +101,20 @@ def test_a_failing_fem_run_is_recorded_and_the_study_goes_on():
     assert study.failures == ["R_s = 1 um: mesh too coarse (at h0 = -3 nm)"]
 
 
+def test_a_variant_the_fem_refuses_is_a_failed_row_not_an_abort():
+    from vecontact.errors import CaseError
+
+    def picky(case):
+        if case.radius > 5e-5:
+            raise CaseError("fem.max_element_size", "too large for this sphere")
+        return _fem(case)
+
+    cache = RunCache({"halfspace": _halfspace_power_law, "fem": picky})
+    study = finite_size(default_case(), sphere_radii=(1e-5, 1e-4), cache=cache)
+    assert [r["sphere_radius_m"] for r in study.rows] == [1e-5]
+    assert study.failures == ["R_s = 100 um: fem.max_element_size: too large for this sphere"]
+
+
 def test_compare_writes_report_tables_and_plots(tmp_path):
     cache = RunCache({"halfspace": _halfspace_power_law, "fem": _fem})
     run = run_compare(default_case(), tmp_path, cache=cache, reduced=True)

@@ -17,7 +17,7 @@ import numpy as np
 from compare.metrics import Comparison, compare_results
 from compare.runner import RunCache, SolverUnavailable
 from vecontact.case import Case
-from vecontact.errors import SolverError
+from vecontact.errors import CaseError, SolverError
 
 __all__ = [
     "METRIC_COLUMNS",
@@ -97,7 +97,7 @@ def run_pair(cache: RunCache, case: Case, label: str, study: Study):
         fe = cache.run("fem", case)
     except SolverUnavailable:
         raise
-    except SolverError as exc:
+    except (SolverError, CaseError) as exc:  # a variant a solver refuses is a failed row
         study.failures.append(f"{label}: {exc}")
         return None
     return hs, fe, compare_results(hs, fe, test_label="half-space", reference_label="FEM")

@@ -3,8 +3,9 @@
 Half-space: the finest radial spacing ``numerics.dr`` (default
 sqrt(R z0) / 12) and the step tolerance ``numerics.step_tol``. FEM: the
 pole element size ``fem.pole_element_size`` (the graded mesh scales with
-it). For each parameter the observables (pull-off force, dissipated
-energy, largest contact radius) are tabulated per level, with the
+it; the default is the coarsest size the FEM accepts, so it is refined).
+For each parameter the observables (pull-off force, dissipated energy,
+largest contact radius) are tabulated per level, with the
 observed order from the three finest levels and the discretization error
 of the default level estimated against the finest. The model error
 (half-space vs FEM at the default settings) is put beside it: a
@@ -22,7 +23,7 @@ import numpy as np
 from compare.runner import RunCache, SolverUnavailable
 from compare.studies.common import Study, observed_order
 from vecontact.case import Case, default_case
-from vecontact.errors import SolverError
+from vecontact.errors import CaseError, SolverError
 from vecontact.observables import summary
 
 __all__ = ["DEFAULT_LEVELS", "HALFSPACE_LEVELS", "QUANTITIES", "REDUCED_LEVELS", "convergence"]
@@ -33,14 +34,14 @@ QUANTITIES = ("pull_off_force_N", "dissipated_energy_J", "max_contact_radius_m")
 DEFAULT_LEVELS = (
     ("halfspace", "numerics.dr", (2.0, math.sqrt(2), 1.0, 1 / math.sqrt(2))),
     ("halfspace", "numerics.step_tol", (16.0, 4.0, 1.0, 0.25)),
-    ("fem", "fem.pole_element_size", (2.0, 1.0, 0.5)),
+    ("fem", "fem.pole_element_size", (1.0, 0.5, 0.25)),  # the default is the coarsest allowed
 )
 #: the half-space levels only (no FEM run): what plain `vecontact compare` runs
 HALFSPACE_LEVELS = DEFAULT_LEVELS[:2]
 REDUCED_LEVELS = (
     ("halfspace", "numerics.dr", (2.0, math.sqrt(2), 1.0)),
     ("halfspace", "numerics.step_tol", (16.0, 4.0, 1.0)),
-    ("fem", "fem.pole_element_size", (2.0, 1.0, 0.5)),
+    ("fem", "fem.pole_element_size", (1.0, 0.5, 0.25)),
 )
 
 
@@ -93,13 +94,12 @@ def convergence(
         default = _default_value(case, key)
         rows = []
         for factor in factors:
-            variant = case.with_overrides({key: default * factor})
             try:
-                result = cache.run(solver, variant)
+                result = cache.run(solver, case.with_overrides({key: default * factor}))
             except SolverUnavailable as exc:
                 study.notes.append(f"{solver} {key}: not run ({exc})")
                 break
-            except SolverError as exc:
+            except (SolverError, CaseError) as exc:  # a level the solver refuses is a failed row
                 study.failures.append(f"{solver} {key} x {factor:.3g}: {exc}")
                 continue
             s = summary(result)
