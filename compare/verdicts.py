@@ -177,10 +177,11 @@ def _convergence_verdicts(study: Study) -> list[Verdict]:
             order = fit.get("order")
             tag = f", observed order {order:.2f}" if order is not None else ""
             outcome = "resolved" if err <= limit else "not resolved"
+            how = fit.get("estimate", "against the finest level")
             out.append(Verdict("convergence", f"{name}: {q}", f"{100 * err:.3g} %",
                                f"{100 * limit:.3g} %", outcome,
-                               f"{name}: {q} at the default setting {100 * err:.2g} % from the "
-                               f"finest level{tag} ({outcome})"))
+                               f"{name}: {q} at the default setting {100 * err:.2g} % "
+                               f"({how}){tag}: {outcome}"))
     return out
 
 

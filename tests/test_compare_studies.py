@@ -68,8 +68,10 @@ def test_convergence_measures_the_order_of_a_known_discretization_error():
     study = convergence(default_case(), levels=REDUCED_LEVELS[:1], cache=cache)
     fit = study.fits["halfspace numerics.dr"]["pull_off_force_N"]
     assert fit["order"] == pytest.approx(2.0, rel=1e-6)
-    # default level (factor 1) is the finest here: its error is zero
-    assert fit["error_default"] == 0.0
+    # the default level (factor 1) is the finest here: its error is bounded by the change
+    # from the next coarser level, 0.01 (2 - 1) / (1 + 0.01)
+    assert fit["error_default"] == pytest.approx(0.01 / 1.01, rel=1e-9)
+    assert fit["estimate"].startswith("default is the finest level")
     assert "model error" in study.fits
 
 

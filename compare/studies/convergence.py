@@ -117,14 +117,19 @@ def convergence(
 def _orders(rows: list[dict]) -> dict[str, dict]:
     """Observed order and default-level error per quantity."""
     f = np.array([r["factor"] for r in rows])
+    order = np.argsort(f)  # fine -> coarse
+    i_default = int(np.argmin(np.abs(f - 1.0)))
     out = {}
     for q in QUANTITIES:
         v = np.array([np.nan if r[q] is None else r[q] for r in rows], float)
-        finest = v[np.argmin(f)]
-        at_default = v[np.argmin(np.abs(f - 1.0))]
-        err = abs(at_default - finest) / abs(finest) if finest else None
+        if order[0] != i_default or len(f) < 2:
+            ref, estimate = v[order[0]], "against the finest level"
+        else:  # the default is the finest level: the step to the next coarser one bounds it
+            ref, estimate = v[order[1]], "default is the finest level: change from the next coarser"
+        at_default = v[i_default]
+        err = abs(at_default - ref) / abs(at_default) if at_default else None
         out[q] = {"order": observed_order(f, v), "error_default": err,
-                  "finest_factor": float(f.min())}
+                  "finest_factor": float(f.min()), "estimate": estimate}
     return out
 
 
