@@ -234,3 +234,16 @@ def test_the_synthetic_profiles_are_plausible():
     # guard for the helpers used above: gaps grow outward and stay positive
     res = synthetic_result(n=101)
     assert np.all(np.diff(res.profiles.gap, axis=1) > 0) and res.profiles.gap.min() > 0.3 * NM
+
+
+def test_atomic_text_has_the_usual_file_mode(tmp_path):
+    """Not the 0600 of the temporary file it was renamed from."""
+    import os
+
+    from vecontact.io import write_atomic_text
+
+    target = tmp_path / "a.txt"
+    write_atomic_text(target, "x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (os.stat(target).st_mode & 0o777) == (0o666 & ~mask)

@@ -87,6 +87,12 @@ def summary_dict(result: Result) -> dict[str, Any]:
     )
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic_text(path: Path, text: str) -> None:
     """Write a text file via a temporary file and an atomic rename."""
     path = Path(path)
@@ -95,6 +101,7 @@ def write_atomic_text(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
