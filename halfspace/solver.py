@@ -21,7 +21,7 @@ from threadpoolctl import threadpool_limits
 
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem
 from halfspace.model import Model, build_model
-from halfspace.static import static_path
+from halfspace.static import static_path, with_levels
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
 from vecontact.drive import APPROACH, RETRACT
@@ -103,10 +103,16 @@ def _solve_static(case: Case, model: Model, started: float, progress) -> Result:
     path = static_path(problem, case.drive.start / z0, case.drive.turn / z0,
                        tol=num.newton_tol, max_iter=num.max_iterations,
                        dh0_max=num.max_drive_step / z0)
-    states = path.approach + path.retract[1:]
+    # exact states at the profile levels of h0 (the traced points fall between them)
+    spacing = num.profile_spacing / z0
+    levels = spacing * np.arange(np.ceil(case.drive.turn / z0 / spacing),
+                                 np.floor(case.drive.start / z0 / spacing) + 1)
+    approach = with_levels(problem, path.approach, levels, num.newton_tol, num.max_iterations)
+    retract = with_levels(problem, path.retract, levels, num.newton_tol, num.max_iterations)
+    states = approach + retract[1:]
     h0 = np.array([s.h0 for s in states])
     t = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(h0)))]) * z0  # pseudo-time: m of travel
-    branch = np.array([APPROACH] * len(path.approach) + [RETRACT] * (len(path.retract) - 1))
+    branch = np.array([APPROACH] * len(approach) + [RETRACT] * (len(retract) - 1))
     jumps = []
     for kind, before, after in path.jumps:
         i = next(k for k, s in enumerate(states) if s is after)
@@ -115,7 +121,6 @@ def _solve_static(case: Case, model: Model, started: float, progress) -> Result:
             force_before=before.force * model.force_unit, force_after=after.force * model.force_unit,
             h_center_before=before.gap[0] * z0, h_center_after=after.gap[0] * z0,
         ))
-    spacing = num.profile_spacing / z0
     on_level = np.abs(h0 / spacing - np.round(h0 / spacing)) < 1e-6
     if progress:
         progress(1.0)

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from halfspace.continuation import CurvePoint, trace
-from halfspace.equilibrium import Evaluation, StepProblem, newton
+from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
 
-__all__ = ["StaticPath", "static_path"]
+__all__ = ["StaticPath", "static_path", "with_levels"]
 
 #: the DMT pull-off 2 pi R gamma in model units (force unit A R / (6 pi z0^2))
 DMT_FORCE = 3 * np.pi / 4
@@ -126,6 +126,28 @@ def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Eval
         return path
     insert = k if (best.h0 - path[k].h0) * (path[-1].h0 - path[0].h0) < 0 else k + 1
     return path[:insert] + [best] + path[insert:]
+
+
+def with_levels(problem, path: list[Evaluation], levels: np.ndarray, tol, max_iter):
+    """``path`` with exact equilibria inserted where h0 crosses ``levels``.
+
+    Between consecutive path points (never across a jump, where h0 does
+    not move) each level is solved by Newton from the linear
+    interpolation; a level that does not converge is left out.
+    """
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        lo, hi = sorted((a.h0, b.h0))
+        inside = levels[(levels > lo + 1e-9) & (levels < hi - 1e-9)]
+        for level in sorted(inside, key=lambda x: abs(x - a.h0)):
+            w = (level - a.h0) / (b.h0 - a.h0)
+            try:
+                out.append(newton(problem, a.u + w * (b.u - a.u), level, tol=tol,
+                                  max_iter=max_iter)[0])
+            except NewtonFailure:
+                continue
+        out.append(b)
+    return out
 
 
 def static_path(

@@ -78,6 +78,10 @@ def test_static_jumps_and_unstable_branch():
     assert res.unstable["h0"].max() <= jout.h0 + 1e-12
     # loop area = work lost in the two jumps: positive
     assert dissipated_energy(res) > 0
+    # a profile at every 2 nm of h0 on both branches, each an exact equilibrium
+    levels = np.arange(10, -10.5, -2) * 1e-9
+    np.testing.assert_allclose(res.profiles.h0, np.concatenate([levels, levels[::-1][1:]]),
+                               atol=1e-18)
 
 
 def test_elastic_timed_drive_reproduces_static_curve():
