@@ -159,6 +159,10 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 _, g_new = rec.nodal(new)
                 change = np.max(np.abs(g_new - g_old) / np.maximum(np.minimum(g_new, g_old), z0))
                 ok = change <= fem.gap_tol
+                # at the smallest step a converged state that still moved far is a jump
+                # (the instantaneous response folds): the globalized Newton has landed
+                # on the next stable branch, so take it
+                ok = ok or level >= MAX_LEVEL
             except NewtonFailure as exc:
                 ok, change = False, math.inf
                 log.debug("step to t=%g rejected: %s", t_new, exc)
@@ -166,8 +170,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 n_rejected += 1
                 if level >= MAX_LEVEL:
                     raise SolverError(
-                        "fem: the step size underflowed (Newton did not converge or the gap "
-                        "changed too fast even for the smallest step)", t=t_new, h0=h0_new)
+                        "fem: Newton did not converge even for the smallest step",
+                        t=t_new, h0=h0_new)
                 level, pos = level + 1, 2 * pos
                 continue
             state = new
