@@ -121,11 +121,10 @@ def _profile_mask(case: Case, t: np.ndarray) -> np.ndarray:
 
 def _linear_parts(m: Model, ev: Evaluation):
     """``dp/dh`` on the grid and the tail column of the linear operator."""
-    _, dp = unit_law.traction(ev.gap)
-    tail_gap = ev.h0 + 0.5 * m.s_tail**2 - ev.u[-1] * m.r[-1] / m.s_tail
-    _, dp_tail = unit_law.traction(tail_gap)
-    dq_dh0 = m.G @ dp + m.T_tail @ dp_tail  # dq for a unit rigid approach
-    tail_col = m.T_tail @ (dp_tail * m.r[-1] / m.s_tail)  # dq / d u_N
+    _, dp_all = unit_law.traction(ev.gap_all)  # grid nodes, then tail quadrature points
+    dp, dp_tail = dp_all[: m.n], dp_all[m.n :]
+    dq_dh0 = m.GT @ dp_all  # dq for a unit rigid approach
+    tail_col = m.T_tail @ (dp_tail * m.tail_decay)  # dq / d u_N
     return dp, dq_dh0, tail_col
 
 
