@@ -30,9 +30,10 @@ from halfspace.equilibrium import (
     StepProblem,
     lu_solve,
     max_step_fraction,
+    newton,
 )
 
-__all__ = ["CurvePoint", "trace"]
+__all__ = ["CurvePoint", "land", "trace"]
 
 
 @dataclass(frozen=True)
@@ -161,3 +162,16 @@ def trace(
         if its <= 6:
             ds = min(ds * 1.5, ds_max)
     raise NewtonFailure(f"continuation exceeded {max_points} points")
+
+
+def land(problem: StepProblem, points: list[CurvePoint], j: int, h0: float, *, tol: float,
+         max_iter: int) -> tuple[Evaluation, dict]:
+    """Equilibrium at ``h0`` on the segment (j-1, j) of a traced curve.
+
+    Newton from the linear interpolation of the two points (clipped to
+    the segment); returns what :func:`~halfspace.equilibrium.newton` does.
+    """
+    a, b = points[j - 1].ev, points[j].ev
+    w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
+    guess = a.u + np.clip(w, 0.0, 1.0) * (b.u - a.u)
+    return newton(problem, guess, h0, tol=tol, max_iter=max_iter)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfspace.continuation import CurvePoint, trace
+from halfspace.continuation import CurvePoint, land, trace
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
 
 __all__ = ["StaticPath", "static_path", "with_levels"]
@@ -40,15 +40,6 @@ class StaticPath:
     unstable: list[Evaluation]
     n_points: int
     iterations: int
-
-
-def _land(problem, points, j, h_jump, tol, max_iter) -> Evaluation:
-    """Equilibrium at h_jump on the segment (j-1, j) of the traced curve."""
-    a, b = points[j - 1].ev, points[j].ev
-    w = (h_jump - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
-    guess = a.u + np.clip(w, 0.0, 1.0) * (b.u - a.u)
-    ev, _ = newton(problem, guess, h_jump, tol=tol, max_iter=max_iter)
-    return ev
 
 
 def _walk(problem, points, order, sense, tol, max_iter):
@@ -76,7 +67,7 @@ def _walk(problem, points, order, sense, tol, max_iter):
         if land_at is None:
             break  # the drive ends before another stable branch
         seq = [points[i] for i in order]
-        landed = _land(problem, seq, land_at, h_jump, tol, max_iter)
+        landed, _ = land(problem, seq, land_at, h_jump, tol=tol, max_iter=max_iter)
         jumps.append((path[-1], landed))
         path.append(landed)
         k = land_at
@@ -170,7 +161,7 @@ def static_path(
                    dh0_max=dh0_max, du_max=0.2, dforce_max=FORCE_RESOLUTION * DMT_FORCE,
                    force_scale=DMT_FORCE, tol=tol)
     # land exactly on the turning point
-    end = _land(problem, points, len(points) - 1, h0_turn, tol, max_iter)
+    end, _ = land(problem, points, len(points) - 1, h0_turn, tol=tol, max_iter=max_iter)
     points[-1] = CurvePoint(end, points[-1].tangent_u, points[-1].tangent_h0, True, 0)
     idx = list(range(len(points)))
     approach, jumps_in = _walk(problem, points, idx, -1.0, tol, max_iter)

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from halfspace.continuation import trace
+from halfspace.continuation import land, trace
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
 from vecontact.errors import SolverError
@@ -160,10 +160,8 @@ class ViscoelasticStepper:
         points = trace(problem, start, sense, passed, ds=0.02, ds_max=0.5,
                        dh0_max=abs(h0_next - state.ev.h0) + 0.5, du_max=0.5,
                        tol=self.newton_tol)
-        a, b = points[-2].ev, points[-1].ev
-        w = (h0_next - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
-        ev, info = newton(problem, a.u + w * (b.u - a.u), h0_next, tol=self.newton_tol,
-                          max_iter=self.max_iter)
+        ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
+                        max_iter=self.max_iter)
         self.stats["n_continuation_jumps"] += 1
         return problem, coeffs, ev, info
 
