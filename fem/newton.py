@@ -11,17 +11,27 @@ linear, so eliminating it leaves a dense problem on the surface block:
 ``Pi(s) = 1/2 (s - s_b)^T S (s - s_b) + Phi(s)`` with ``S`` the Schur
 complement and ``s_b`` the surface part of ``A^-1 b``.
 
-Both paths use the same globalization: a Newton direction from the
-Hessian, shifted (Levenberg-Marquardt) until it is positive definite
-where the step problem has lost convexity (the jumps into and out of
-contact), and a backtracking line search on Pi that keeps every gap
-positive. Where a branch of equilibria ends, the descent lands on the
-next stable branch.
+Globalization. Where the Hessian is positive definite, both paths take
+the Newton direction with a backtracking line search on Pi that keeps
+every gap positive. Where the step problem has lost convexity (at and
+past the folds that are the jumps into and out of contact), the
+condensed path takes exact trust-region steps on the dense surface
+Hessian (eigendecomposition, Moré-Sorensen including the hard case), so
+it leaves a degenerate saddle along the negative curvature direction in
+a few steps instead of creeping off it with shifted Newton steps; the
+descent then lands on the next stable branch. The full path is a plain
+reference and only line-searches.
+
+References
+----------
+J. J. Moré and D. C. Sorensen, SIAM J. Sci. Stat. Comput. 4, 553 (1983);
+J. Nocedal and S. J. Wright, *Numerical Optimization*, 2nd ed., ch. 4.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +51,7 @@ class NewtonFailure(RuntimeError):
 @dataclass
 class NewtonInfo:
     iterations: int
-    shifted: int  #: iterations that needed a Levenberg-Marquardt shift
+    shifted: int  #: iterations on an indefinite Hessian (trust-region steps)
     residual: float  #: final max |gradient| (N)
 
 
@@ -58,24 +68,51 @@ def _line_search(energy, x, d, grad_dot_d, gap_ok, max_halvings=40):
     raise NewtonFailure("line search failed")
 
 
-def _shifted_cholesky(H: np.ndarray):
-    """Cholesky of H or of ``H + lam diag(H)`` with the smallest lam tried."""
-    scale = np.abs(np.diag(H)).mean()
-    lam = 0.0
-    for _ in range(30):
-        try:
-            return sla.cho_factor(H + lam * scale * np.eye(len(H)), check_finite=False), lam > 0
-        except np.linalg.LinAlgError:
-            lam = 1e-6 if lam == 0.0 else lam * 10.0
-    raise NewtonFailure("no positive definite shift found")
+def _trust_region_step(lam: np.ndarray, Q: np.ndarray, g: np.ndarray, radius: float):
+    """Exact minimizer of ``g.d + d.H.d / 2`` over ``|d|_2 <= radius``.
+
+    ``H = Q diag(lam) Q^T`` (ascending ``lam``). Returns the step and the
+    model's predicted change (< 0).
+    """
+    gq = Q.T @ g
+    tiny = 1e-12 * max(np.abs(lam).max(), 1e-300)
+    if lam[0] > tiny:
+        dq = -gq / lam
+        if np.linalg.norm(dq) <= radius:
+            return Q @ dq, float(gq @ dq + 0.5 * np.sum(lam * dq**2))
+    lo = max(0.0, -lam[0]) + tiny
+    upper = lam - lam[0] > tiny  # all but the lowest eigenspace
+    if np.linalg.norm(gq[~upper]) <= tiny * radius and np.linalg.norm(
+            gq[upper] / (lam[upper] + lo)) <= radius:
+        # hard case: g has (almost) no component along the lowest mode;
+        # move along it to the boundary
+        dq = np.zeros_like(gq)
+        dq[upper] = -gq[upper] / (lam[upper] - lam[0])
+        dq[0] -= math.copysign(math.sqrt(max(radius**2 - dq @ dq, 0.0)), gq[0])
+    else:
+        # |d(sigma)| = |gq / (lam + sigma)| falls monotonically for sigma > lo:
+        # bisect (in log scale) for |d| = radius
+        a, b = lo, lo + np.linalg.norm(gq) / radius + np.abs(lam).max()
+        for _ in range(200):
+            mid = math.sqrt(a * b)
+            if np.linalg.norm(gq / (lam + mid)) > radius:
+                a = mid
+            else:
+                b = mid
+            if b - a <= 1e-12 * b:
+                break
+        dq = -gq / (lam + b)
+    return Q @ dq, float(gq @ dq + 0.5 * np.sum(lam * dq**2))
 
 
 def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
     """Solve the condensed step problem; return (s, NewtonInfo).
 
-    ``tol`` is the convergence limit on ``max |delta s|`` (m).
+    ``tol`` is the convergence limit on ``max |delta s|`` (m); only a
+    Newton step on a positive definite Hessian can converge.
     """
     s = s0.copy()
+    radius = traction.forces.z0  # initial trust radius (m); adapted below
 
     def energy(x):
         d = x - s_b
@@ -84,17 +121,42 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
     def gap_ok(x):
         return bool(np.all(traction.gap(x, h0) > 0.0))
 
-    shifted = 0
+    n_trust = 0
     for it in range(1, max_iterations + 1):
         f, _ = traction.force_vector(s, h0)
         g = schur @ (s - s_b) - f
         H = schur - traction.tangent(s, h0).toarray()
-        cho, was_shifted = _shifted_cholesky(H)
-        shifted += was_shifted
-        d = -sla.cho_solve(cho, g, check_finite=False)
-        if np.max(np.abs(d)) < tol and not was_shifted:
-            return s + d, NewtonInfo(it, shifted, float(np.max(np.abs(g))))
-        s, _ = _line_search(energy, s, d, g @ d, gap_ok)
+        try:
+            cho = sla.cho_factor(H, check_finite=False)
+        except np.linalg.LinAlgError:
+            cho = None
+        if cho is not None:
+            d = -sla.cho_solve(cho, g, check_finite=False)
+            if np.max(np.abs(d)) < tol:
+                return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+            s, _ = _line_search(energy, s, d, g @ d, gap_ok)
+            continue
+        n_trust += 1
+        lam, Q = np.linalg.eigh(H)
+        e0 = energy(s)
+        for _ in range(60):
+            d, predicted = _trust_region_step(lam, Q, g, radius)
+            trial = s + d
+            ratio = -1.0
+            if gap_ok(trial):
+                actual = energy(trial) - e0
+                ratio = actual / predicted if predicted < 0 else -1.0
+                if abs(actual) <= 1e-14 * abs(e0) and predicted > -1e-14 * abs(e0):
+                    ratio = 1.0  # both below the round-off of the energy
+            if ratio < 0.25:
+                radius *= 0.25
+            elif ratio > 0.75 and np.linalg.norm(d) > 0.99 * radius:
+                radius *= 2.0
+            if ratio > 0.0:
+                s = trial
+                break
+        else:
+            raise NewtonFailure(f"trust region collapsed (radius {radius:.3g} m)")
     raise NewtonFailure(f"no convergence in {max_iterations} iterations")
 
 
