@@ -29,3 +29,28 @@ def test_pull_off_approaches_halfspace():
         diffs.append(abs(a / b - 1))
     assert diffs[0] < 1e-2 and diffs[1] < 1e-2
     assert diffs[1] < diffs[0]
+
+
+@pytest.mark.slow
+def test_jump_out_of_a_large_sphere_matches_halfspace():
+    """R_s = 20 um: the neck of a 350 nm contact snaps at a degenerate fold.
+
+    The jump out used to stall in the globalized Newton (no convergence
+    even at the smallest step); the trust-region steps pass it. Observed:
+    pull-off -0.20 %, loop area -0.65 %, jump-out h0 6.385 vs 6.426 nm.
+    Tolerances: 2.5x the observed pull-off and loop differences, which are
+    of the size of the finite-body effect (-0.12 % at 10 um); 0.1 nm (2.5x)
+    on the jump h0.
+    """
+    import fem
+
+    case = default_case().with_overrides(
+        {"geometry.radius": 20e-6, "drive.start": 8e-9, "drive.turn": -2e-9})
+    coarse = case.with_overrides({"fem.growth": 0.6, "fem.max_element_size": 2e-6})
+    a, b = summary(fem.solve(coarse)), summary(halfspace.solve(case))
+    assert abs(a["pull_off_force_N"] / b["pull_off_force_N"] - 1) < 5e-3
+    assert abs(a["dissipated_energy_J"] / b["dissipated_energy_J"] - 1) < 1.6e-2
+    (out_fem,), (out_hs,) = ([j for j in s["jumps"] if j["kind"] == "out"] for s in (a, b))
+    assert abs(out_fem["h0_m"] - out_hs["h0_m"]) < 0.1e-9
+    # the jump lands off contact: the centre gap grows several-fold
+    assert out_fem["h_center_after_m"] > 3 * out_fem["h_center_before_m"]
