@@ -32,6 +32,7 @@ __all__ = ["solve", "landmarks"]
 
 log = logging.getLogger(__name__)
 MAX_LEVEL = 40
+JUMP_LEVEL = 20
 
 
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
@@ -158,11 +159,13 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 _, g_old = rec.nodal(state)
                 _, g_new = rec.nodal(new)
                 change = np.max(np.abs(g_new - g_old) / np.maximum(np.minimum(g_new, g_old), z0))
-                ok = change <= fem.gap_tol
-                # at the smallest step a converged state that still moved far is a jump
-                # (the instantaneous response folds): the globalized Newton has landed
-                # on the next stable branch, so take it
-                ok = ok or level >= MAX_LEVEL
+                # a converged state that still moved far is a jump once the step is
+                # small: the globalized Newton has passed a fold of the instantaneous
+                # response (indefinite Hessian on the way) and landed on the next
+                # stable branch, so take it; 2^-JUMP_LEVEL of a base step locates the
+                # jump far below any other error
+                ok = (change <= fem.gap_tol or level >= MAX_LEVEL
+                      or (level >= JUMP_LEVEL and info.shifted > 0))
             except NewtonFailure as exc:
                 ok, change = False, math.inf
                 log.debug("step to t=%g rejected: %s", t_new, exc)
