@@ -60,8 +60,17 @@ class NewtonInfo:
     residual: float  #: final max |gradient| (N)
 
 
-def _line_search(energy, x, d, grad_dot_d, gap_ok, max_halvings=40):
+def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
+    """Backtracking (Armijo) on the energy; the full step where the energy cannot tell.
+
+    Near convergence the decrease ``-g.d`` falls below the round-off of
+    the energy (~1e-16 of its parts), and comparing energies would cut
+    good Newton steps at random; there a full step no longer than
+    ``step_limit`` (m) is taken as it is.
+    """
     e0 = energy(x)
+    if -grad_dot_d <= 1e-12 * abs(e0) and np.max(np.abs(d)) <= step_limit and gap_ok(x + d):
+        return x + d, 1.0
     alpha = 1.0
     for _ in range(max_halvings):
         xn = x + alpha * d
@@ -187,7 +196,7 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
             d = -sla.cho_solve(cho, g, check_finite=False)
             if np.max(np.abs(d)) < tol:
                 return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
-            s_new, _ = _line_search(energy, s, d, g @ d, gap_ok)
+            s_new, _ = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
             s, previous = s_new, s_new - s
             continue
         n_trust += 1
@@ -247,5 +256,5 @@ def newton_full(A, b, free, surface, traction, h0, u0, *, tol, max_iterations=60
         d[free] = -splu(J).solve(g[free])
         if np.max(np.abs(d[surface])) < tol:
             return u + d, NewtonInfo(it, 0, float(np.max(np.abs(g[free]))))
-        u, _ = _line_search(energy, u, d, g[free] @ d[free], gap_ok)
+        u, _ = _line_search(energy, u, d, g[free] @ d[free], gap_ok, traction.forces.z0)
     raise NewtonFailure(f"no convergence in {max_iterations} iterations")

@@ -32,7 +32,7 @@ __all__ = ["solve", "landmarks"]
 
 log = logging.getLogger(__name__)
 MAX_LEVEL = 40
-JUMP_LEVEL = 20
+JUMP_LEVEL = 12
 
 
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
@@ -162,8 +162,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 # a converged state that still moved far is a jump once the step is
                 # small: the globalized Newton has passed a fold of the instantaneous
                 # response (indefinite Hessian on the way) and landed on the next
-                # stable branch, so take it; 2^-JUMP_LEVEL of a base step locates the
-                # jump far below any other error
+                # stable branch, so take it; locating the jump to 2^-12 of a base step
+                # (0.1 pm of h0) instead of 2^-20 changed a loop area by 1e-6 relative
                 ok = (change <= fem.gap_tol or level >= MAX_LEVEL
                       or (level >= JUMP_LEVEL and info.shifted > 0))
             except NewtonFailure as exc:
@@ -184,8 +184,10 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 on_step(system, state, len(rec.rows) - 1)
             if progress:
                 progress((t_new - marks[0]) / T)
-            if change < fem.gap_tol / 3 and level > 0 and pos % 2 == 0:
-                level, pos = level - 1, pos // 2
+            # grow the step while the (roughly proportional) change allows: several
+            # levels at once, so the tiny steps of a resolved jump end quickly
+            while change < fem.gap_tol / 3 and level > 0 and pos % 2 == 0:
+                level, pos, change = level - 1, pos // 2, 2.0 * change
     return _result(case, res, model, system, rec, n_rejected, time.perf_counter() - wall)
 
 
