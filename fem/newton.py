@@ -22,7 +22,9 @@ extended to a block Krylov subspace of the Hessian (block Lanczos).
 So it leaves a degenerate saddle along negative curvature in a few steps
 instead of creeping off it with shifted Newton steps, and the descent
 lands on the next stable branch. The full path is a plain
-reference and only line-searches.
+reference and only line-searches. Once Newton converges quadratically
+the condensed path keeps its Cholesky factor for chord steps while they
+contract, and refactors when they stop doing so.
 
 References
 ----------
@@ -47,6 +49,10 @@ __all__ = ["NewtonInfo", "NewtonFailure", "newton_condensed", "newton_full"]
 log = logging.getLogger(__name__)
 #: block Krylov depth of the trust-region subspace
 KRYLOV_BLOCKS = 8
+#: keep the factor after a full Newton step this much smaller than the previous one
+CHORD_ONSET = 0.1
+#: and use it while every chord step shrinks at least this much
+CHORD_CONTRACTION = 0.3
 
 
 class NewtonFailure(RuntimeError):
@@ -184,9 +190,24 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
         return bool(np.all(traction.gap(x, h0) > 0.0))
 
     n_trust, previous = 0, None
+    chord, last = None, math.inf  # Cholesky factor kept while Newton contracts fast
     for it in range(1, max_iterations + 1):
         f, _ = traction.force_vector(s, h0)
         g = schur @ (s - s_b) - f
+        if chord is not None:
+            # chord step with the factor of an earlier iterate: in the quadratic
+            # regime the Hessian barely changes and refactoring is most of the cost
+            d = -sla.cho_solve(chord, g, check_finite=False)
+            size = np.max(np.abs(d))
+            if size <= CHORD_CONTRACTION * last:
+                if size < 0.5 * tol:  # error <= size / (1 - contraction)
+                    return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+                s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
+                s, previous, last = s_new, s_new - s, size
+                if alpha < 1.0:
+                    chord = None
+                continue
+            chord = None  # poor contraction: refactor at this iterate
         H = schur - traction.tangent(s, h0).toarray()
         try:
             cho = sla.cho_factor(H, check_finite=False)
@@ -194,11 +215,15 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
             cho = None
         if cho is not None:
             d = -sla.cho_solve(cho, g, check_finite=False)
-            if np.max(np.abs(d)) < tol:
+            size = np.max(np.abs(d))
+            if size < tol:
                 return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
-            s_new, _ = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
-            s, previous = s_new, s_new - s
+            s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
+            if alpha == 1.0 and size <= CHORD_ONSET * last:
+                chord = cho  # quadratic convergence has set in
+            s, previous, last = s_new, s_new - s, size
             continue
+        last = math.inf
         n_trust += 1
         # trust region on the block Krylov subspace of the gradient, a direction
         # of negative curvature and the previous step: it holds the Cauchy step
