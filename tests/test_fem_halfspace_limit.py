@@ -1,9 +1,9 @@
 """Half-space limit: the FEM pull-off approaches the half-space solver's as R_s grows.
 
 Case 3 material and forces (proportional relaxation, 1 um/s), a shorter
-loop 6 nm -> -2 nm -> 6 nm. Observed here: FEM - half-space pull-off
--0.35 % at R_s = 0.5 um, -0.32 % at 2 um (and -0.12 % at 10 um on the full
-case 3 loop, README).
+loop 6 nm -> -2 nm -> 6 nm. Observed here (FEM defaults: 0.125 nm drive
+steps, gap_tol 0.05): FEM - half-space pull-off +0.084 % at R_s = 0.5 um,
++0.008 % at 2 um.
 """
 
 from __future__ import annotations
@@ -36,11 +36,12 @@ def test_jump_out_of_a_large_sphere_matches_halfspace():
     """R_s = 20 um: the neck of a 350 nm contact snaps at a degenerate fold.
 
     The jump out used to stall in the globalized Newton (no convergence
-    even at the smallest step); the trust-region steps pass it. Observed:
-    pull-off -0.20 %, loop area -0.65 %, jump-out h0 6.385 vs 6.426 nm.
-    Tolerances: 2.5x the observed pull-off and loop differences, which are
-    of the size of the finite-body effect (-0.12 % at 10 um); 0.1 nm (2.5x)
-    on the jump h0.
+    even at the smallest step); the trust-region steps pass it. Observed
+    (coarser bulk mesh, FEM default steps): pull-off +0.05 %, loop area
+    -0.21 %, jump-out h0 6.393 vs 6.426 nm. Tolerances: the sum of the
+    discretization errors measured at R_s = 10-20 um (half-space -0.06 %
+    pull-off and -0.05 % loop vs 4x refined; FEM time steps ~0.06 % and
+    ~0.3 %), times ~2-3; 3x the observed jump-out shift.
     """
     import fem
 
@@ -48,8 +49,8 @@ def test_jump_out_of_a_large_sphere_matches_halfspace():
         {"geometry.radius": 20e-6, "drive.start": 8e-9, "drive.turn": -2e-9})
     coarse = case.with_overrides({"fem.growth": 0.6, "fem.max_element_size": 2e-6})
     a, b = summary(fem.solve(coarse)), summary(halfspace.solve(case))
-    assert abs(a["pull_off_force_N"] / b["pull_off_force_N"] - 1) < 5e-3
-    assert abs(a["dissipated_energy_J"] / b["dissipated_energy_J"] - 1) < 1.6e-2
+    assert abs(a["pull_off_force_N"] / b["pull_off_force_N"] - 1) < 3e-3
+    assert abs(a["dissipated_energy_J"] / b["dissipated_energy_J"] - 1) < 1e-2
     (out_fem,), (out_hs,) = ([j for j in s["jumps"] if j["kind"] == "out"] for s in (a, b))
     assert abs(out_fem["h0_m"] - out_hs["h0_m"]) < 0.1e-9
     # the jump lands off contact: the centre gap grows several-fold

@@ -391,8 +391,8 @@ class FemSettings:
     refinements: int = 0  # uniform refinements of the graded mesh
     sphere_radius: float | None = None  #: m, default from the geometry
     method: str = "condensed"  # condensed (fast) | newton (plain full Newton)
-    gap_tol: float = 0.1  # largest relative change of a surface gap per step
-    max_drive_step: float = 0.5e-9  #: m of h0 per step
+    gap_tol: float = 0.05  # largest relative change of a surface gap per step
+    max_drive_step: float = 0.125e-9  #: m of h0 per step
     newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
     max_iterations: int = 60
     surface_order: int = 8  # Gauss order on surface facets
