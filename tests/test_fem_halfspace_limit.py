@@ -55,3 +55,23 @@ def test_jump_out_of_a_large_sphere_matches_halfspace():
     assert abs(out_fem["h0_m"] - out_hs["h0_m"]) < 0.1e-9
     # the jump lands off contact: the centre gap grows several-fold
     assert out_fem["h_center_after_m"] > 3 * out_fem["h_center_before_m"]
+
+
+@pytest.mark.slow
+def test_pull_off_converges_under_step_refinement():
+    """Halving ``gap_tol`` (the step control near contact) converges the pull-off.
+
+    Observed at R_s = 2 um: 160.70 -> 161.11 -> 161.26 nN for gap_tol
+    0.1 -> 0.05 -> 0.025 (differences shrink 2.75x, order 1.5; order 2.0
+    at 10 um on the full case 3). Asserted: order > 1, and the finest
+    runs agree to 0.15 % (twice the observed 0.09 %).
+    """
+    import fem
+
+    base = default_case().with_overrides(
+        {"geometry.radius": 2e-6, "drive.turn": -2e-9, "drive.start": 6e-9})
+    pull = [summary(fem.solve(base.with_overrides({"fem.gap_tol": g})))["pull_off_force_N"]
+            for g in (0.1, 0.05, 0.025)]
+    coarse, fine = abs(pull[1] - pull[0]), abs(pull[2] - pull[1])
+    assert fine < coarse / 2
+    assert fine / pull[2] < 1.5e-3
