@@ -163,7 +163,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 # small: the globalized Newton has passed a fold of the instantaneous
                 # response (indefinite Hessian on the way) and landed on the next
                 # stable branch, so take it; locating the jump to 2^-12 of a base step
-                # (0.1 pm of h0) instead of 2^-20 changed a loop area by 1e-6 relative
+                # (0.03 pm of h0 at the default step) instead of 2^-20 changed a loop
+                # area by 1e-6 relative
                 ok = (change <= fem.gap_tol or level >= MAX_LEVEL
                       or (level >= JUMP_LEVEL and info.shifted > 0))
             except NewtonFailure as exc:
