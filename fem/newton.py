@@ -53,6 +53,8 @@ KRYLOV_BLOCKS = 8
 CHORD_ONSET = 0.1
 #: and use it while every chord step shrinks at least this much
 CHORD_CONTRACTION = 0.3
+#: energy changes below this share of the energy are round-off
+ENERGY_ROUNDOFF = 1e-14
 
 
 class NewtonFailure(RuntimeError):
@@ -82,7 +84,7 @@ def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
         xn = x + alpha * d
         if gap_ok(xn):
             en = energy(xn)
-            if en <= e0 + 1e-4 * alpha * grad_dot_d or abs(en - e0) <= 1e-14 * abs(e0):
+            if en <= e0 + 1e-4 * alpha * grad_dot_d or abs(en - e0) <= ENERGY_ROUNDOFF * abs(e0):
                 return xn, alpha
         alpha *= 0.5
     raise NewtonFailure("line search failed")
@@ -242,7 +244,7 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
             if gap_ok(trial):
                 actual = energy(trial) - e0
                 ratio = actual / predicted if predicted < 0 else -1.0
-                if abs(actual) <= 1e-14 * abs(e0) and predicted > -1e-14 * abs(e0):
+                if abs(actual) <= ENERGY_ROUNDOFF * abs(e0) and predicted > -ENERGY_ROUNDOFF * abs(e0):
                     ratio = 1.0  # both below the round-off of the energy
             if ratio < 0.25:
                 radius *= 0.25
