@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from vecontact.cli import add_case_arguments, case_from_args, progress_for
+from vecontact.cli import add_case_arguments, add_output_argument, case_from_args, progress_for
 from vecontact.errors import SolverError
 
 __all__ = ["register"]
@@ -121,7 +121,7 @@ def register(subparsers) -> None:
         description="Compute the seven figures of MODEL.md section 8 with the half-space solver "
         "and write figure_N.png and figure_N.csv.",
     )
-    f.add_argument("--out", default="vecontact-out/figures", help="output folder (default: %(default)s)")
+    add_output_argument(f, default="vecontact-out/figures")
     f.add_argument("--only", type=int, action="append", choices=range(1, 8), metavar="N",
                    help="only figure N (repeatable)")
     f.add_argument("--reduced", action="store_true", help="fewer speeds, looser tolerance (quick look)")

@@ -9,11 +9,12 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    from vecontact.cli import add_case_arguments
+    from vecontact.cli import add_case_arguments, add_output_argument
 
     p = subparsers.add_parser("fem", help="finite-element model of a finite sphere (audit)")
     add_case_arguments(p, out_default="vecontact-out-fem")
-    p.add_argument("--vtk", metavar="DIR", help="write a ParaView time series (.pvd of .vtu) here")
+    add_output_argument(p, "--vtk", metavar="DIR",
+                        help="write a ParaView time series (.pvd of .vtu) here")
     p.add_argument("--vtk-every", type=int, default=10, metavar="N",
                    help="write every N-th step (default %(default)s; 0 = only --vtk-at)")
     p.add_argument("--vtk-at", type=float, action="append", default=[], metavar="H0",

@@ -15,7 +15,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("mesh", help="write the FEM sphere mesh of a case (.vtu/.msh/.xdmf)",
                           description="Build the graded sphere mesh of a case and write it: "
                           "--out is a folder (sphere-mesh.vtu inside) or a .vtu/.msh/.xdmf file.")
-    add_case_arguments(p)
+    add_case_arguments(p, out_file_suffixes=MESH_SUFFIXES)
     p.set_defaults(func=_run)
 
 
@@ -35,13 +35,8 @@ def _run(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - start
     from pathlib import Path
 
-    from vecontact.errors import CaseError
-
-    path = Path(args.out)
+    path = Path(args.out)  # its suffix was checked before the mesh was built (vecontact.cli)
     if path.suffix not in MESH_SUFFIXES:
-        if path.suffix:
-            raise CaseError("--out", f"a mesh file ends in {', '.join(MESH_SUFFIXES)}, or name a "
-                                     f"folder; got {path}")
         path = path / "sphere-mesh.vtu"  # a folder, like every other subcommand's --out
     path = save_mesh(m, path, radius=spec.sphere_radius)
     if not args.quiet:

@@ -4,7 +4,10 @@ Exit status: 0 success; 2 bad case or argument (one message, no
 traceback); 1 solver failure (what, where in the drive, why).
 
 Subcommands live in the module that owns them; each such module exposes
-``register(subparsers)`` and is listed in :data:`COMMAND_MODULES`.
+``register(subparsers)`` and is listed in :data:`COMMAND_MODULES`. Every
+option that names an output location is declared with
+:func:`add_output_argument`, so :func:`main` checks it before the command
+runs: a run that could not be saved is refused before the solve.
 """
 
 from __future__ import annotations
@@ -23,7 +26,10 @@ from vecontact import __version__
 from vecontact.case import DEFAULT_CASE_TOML, Case, load_case
 from vecontact.errors import CaseError, SolverError
 
-__all__ = ["add_case_arguments", "case_from_args", "main", "progress_for", "parse_assignment"]
+__all__ = [
+    "add_case_arguments", "add_output_argument", "case_from_args", "main", "parse_assignment",
+    "progress_for",
+]
 
 #: modules that add subcommands (skipped when the package is absent)
 COMMAND_MODULES = (
@@ -58,10 +64,39 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def add_case_arguments(parser: argparse.ArgumentParser, *, out_default: str = "vecontact-out"):
+def add_output_argument(parser: argparse.ArgumentParser, flag: str = "--out", *,
+                        default: str | None = None, help: str = "output folder",
+                        file_suffixes: tuple[str, ...] = (), **kwargs: Any) -> None:
+    """Add an option naming an output folder (or file), checked before any work.
+
+    :func:`main` passes every such option's value through
+    :func:`vecontact.io.check_output_path` before it calls the command, so
+    an existing file, a parent that is a file or an unwritable location
+    is exit 2 with one line, not a traceback after the solve.
+    ``file_suffixes``: suffixes that make the value a file (see there).
+    """
+    if default is not None:
+        help += " (default: %(default)s)"
+    action = parser.add_argument(flag, default=default, help=help, **kwargs)
+    declared = parser.get_default("output_options") or ()
+    parser.set_defaults(output_options=(*declared, (action.dest, flag, tuple(file_suffixes))))
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    from vecontact.io import check_output_path
+
+    for dest, flag, suffixes in getattr(args, "output_options", ()):
+        value = getattr(args, dest, None)
+        if value is not None:
+            check_output_path(value, flag, file_suffixes=suffixes)
+
+
+def add_case_arguments(parser: argparse.ArgumentParser, *, out_default: str = "vecontact-out",
+                       out_file_suffixes: tuple[str, ...] = ()):
     """Arguments every case-driven subcommand takes."""
     parser.add_argument("case", nargs="?", help="case file (TOML); default: embedded case")
-    parser.add_argument("--out", default=out_default, help="output folder (default: %(default)s)")
+    add_output_argument(parser, default=out_default, file_suffixes=out_file_suffixes,
+                        help="output folder" + (" or file" if out_file_suffixes else ""))
     parser.add_argument("--speed", type=float, help="drive speed override, m/s")
     parser.add_argument(
         "--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -148,6 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     start = time.perf_counter()
     try:
+        _check_outputs(args)
         return int(args.func(args) or 0)
     except CaseError as exc:
         print(f"vecontact: error: {exc}", file=sys.stderr)

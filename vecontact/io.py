@@ -22,10 +22,11 @@ import numpy as np
 
 from vecontact import __version__
 from vecontact.case import Case
+from vecontact.errors import CaseError
 from vecontact.observables import summary
 from vecontact.result import TRAJECTORY_FIELDS, Jump, Profiles, Result
 
-__all__ = ["load_result", "summary_dict", "write_outputs", "write_atomic_text"]
+__all__ = ["check_output_path", "load_result", "summary_dict", "write_outputs", "write_atomic_text"]
 
 PROFILE_UNITS = {
     "r": "m",
@@ -106,6 +107,71 @@ def write_atomic_text(path: Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _probe_writable(folder: Path) -> str | None:
+    """Why no file can be created in ``folder``, or None if one can.
+
+    A real create-and-delete, not ``os.access``: root passes every
+    permission check, and ``/proc`` or a read-only mount refuse a write
+    that the mode bits would allow.
+    """
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
+def check_output_path(path: str | os.PathLike, option: str, *,
+                      file_suffixes: tuple[str, ...] = ()) -> None:
+    """Raise :class:`CaseError` unless ``path`` can receive outputs.
+
+    Meant to run before any solve, so a run that cannot be saved is
+    refused in a second rather than after the work. ``path`` names a
+    folder (existing or to be created); with ``file_suffixes`` a path
+    ending in one of them names a file instead (any other suffix is
+    refused). Nothing is created.
+
+    Parameters
+    ----------
+    path
+        The value given to ``option``.
+    option
+        The option's name in messages, e.g. ``"--out"``.
+    file_suffixes
+        Suffixes that make ``path`` a file (e.g. ``(".vtu", ".msh")``).
+    """
+    if not str(path).strip():
+        raise CaseError(option, "must name a folder, got an empty string")
+    target = Path(path)
+    is_file = bool(file_suffixes) and target.suffix in file_suffixes
+    if file_suffixes and target.suffix and not is_file:
+        raise CaseError(option, f"names a file ending in {', '.join(file_suffixes)} or a folder "
+                                f"(no suffix); got {target}")
+    if os.path.lexists(target):
+        if is_file:
+            if target.is_dir():
+                raise CaseError(option, f"{target} is a folder; name a file or drop the suffix")
+            folder = target.parent
+        elif not target.is_dir():
+            what = "a broken link" if target.is_symlink() else "a file"
+            raise CaseError(option, f"{target} exists and is {what}, not a folder; "
+                                    "name a folder (existing or new)")
+        else:
+            folder = target
+    else:
+        folder = target.parent if is_file else target
+    # the nearest existing ancestor is where the folders would be created
+    while not os.path.lexists(folder):
+        folder = folder.parent
+    if not folder.is_dir():
+        raise CaseError(option, f"cannot create {target}: {folder} is a file, not a folder")
+    why = _probe_writable(folder)
+    if why is not None:
+        raise CaseError(option, f"cannot write to {target}: no file can be created in "
+                                f"{folder} ({why})")
 
 
 def _write_trajectory(result: Result, path: Path) -> None:

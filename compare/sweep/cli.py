@@ -12,7 +12,7 @@ import argparse
 import sys
 from typing import Any
 
-from vecontact.cli import parse_assignment
+from vecontact.cli import add_output_argument, parse_assignment
 from vecontact.errors import CaseError
 
 __all__ = ["register"]
@@ -88,7 +88,7 @@ def register(subparsers) -> None:
     )
     p.add_argument("sweep", nargs="?", help="sweep file (TOML); default: the embedded case 7 sweep")
     p.add_argument("--case", help="base case file (replaces the sweep file's base)")
-    p.add_argument("--out", default="vecontact-out", help="output folder (default: %(default)s)")
+    add_output_argument(p, default="vecontact-out")
     p.add_argument("--solver", choices=("halfspace", "fem"), help="solver (default: halfspace)")
     p.add_argument("--executor", choices=("serial", "processes", "dask"),
                    help="where cases run (default: processes; dask with --scheduler)")
