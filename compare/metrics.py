@@ -16,6 +16,12 @@ Conventions
 - Force differences are relative to the reference pull-off force (or to
   the largest reference |F| when it has none). The RMS is the h0-average
   ``sqrt(int dF^2 dh0 / int dh0)``, independent of the step density.
+- Curve metrics (max, RMS, per branch) and the profile metric are taken
+  outside the windows of :mod:`compare.jump_windows` around each jump
+  (after a jump out with the jumps aligned), where a small jump shift,
+  judged by ``jump_*_shift``, would otherwise dominate.
+  ``<key>_max_raw`` keeps the maximum over every sample and its note says
+  when it lies in a jump window.
 - A comparison that cannot be made (one run jumps, the other does not; no
   retract branch; no profiles at matching instants) has ``value = None``
   and ``status = "undefined"`` with the reason in ``note``; a comparison
@@ -29,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from compare.jump_windows import JumpWindow, jump_windows
 from vecontact.drive import APPROACH, RETRACT
 from vecontact.observables import dissipated_energy, pull_off_force
 from vecontact.result import Result
@@ -136,38 +143,85 @@ def common_axis(x_a: np.ndarray, x_b: np.ndarray) -> np.ndarray:
     return x[(x >= lo) & (x <= hi)]
 
 
-def _branch_difference(test: Result, ref: Result, branch: str, attr: str):
-    """``(h0, test - ref, ref)`` on the common axis of one branch, or None."""
+@dataclass(frozen=True)
+class _Difference:
+    """One branch on the common axis: raw and off-jump differences."""
+
+    x: np.ndarray
+    raw: np.ndarray  # test - ref at every sample
+    off: np.ndarray  # test - ref with the jumps aligned past a jump-out window
+    keep: np.ndarray  # outside every jump window (and the aligned test covers x)
+    windows: list[JumpWindow]
+
+    def window_at(self, i: int) -> JumpWindow | None:
+        return next((w for w in self.windows if w.contains(self.x[i : i + 1])[0]), None)
+
+
+def _branch_difference(test: Result, ref: Result, branch: str, attr: str,
+                       windows: list[JumpWindow] = ()) -> _Difference | None:
+    """Differences on the common axis of one branch, or None."""
     xa, ya = branch_curve(test, branch, attr)
     xb, yb = branch_curve(ref, branch, attr)
     x = common_axis(xa, xb)
     if len(x) < 2:
         return None
     vb = np.interp(x, xb, yb)
-    return x, np.interp(x, xa, ya) - vb, vb
+    raw = np.interp(x, xa, ya) - vb
+    off, keep = raw.copy(), np.ones(len(x), dtype=bool)
+    mine = [w for w in windows if w.branch == branch]
+    for w in mine:
+        keep &= ~w.contains(x)
+        if w.align is not None:
+            past = w.past(x)
+            shifted = x[past] + w.align
+            off[past] = np.interp(shifted, xa, ya) - vb[past]
+            keep[np.flatnonzero(past)[(shifted < xa[0]) | (shifted > xa[-1])]] = False
+    return _Difference(x, raw, off, keep, mine)
 
 
-def _rms(x: np.ndarray, d: np.ndarray) -> float:
-    return float(np.sqrt(np.trapezoid(d * d, x) / (x[-1] - x[0])))
+def _rms(x: np.ndarray, d: np.ndarray, keep: np.ndarray | None = None) -> tuple[float, float]:
+    """``(RMS, h0 span)`` over the intervals with both ends kept."""
+    both = np.ones(len(x) - 1, dtype=bool) if keep is None else keep[:-1] & keep[1:]
+    dx = np.diff(x) * both
+    span = float(dx.sum())
+    if span <= 0:
+        return float("nan"), 0.0
+    return float(np.sqrt(np.sum(0.5 * (d[:-1] ** 2 + d[1:] ** 2) * dx) / span)), span
 
 
 def _curve_metrics(test: Result, ref: Result, attr: str, key: str, scale: float | None,
-                   rms: bool) -> list[Metric]:
+                   rms: bool, windows: list[JumpWindow]) -> list[Metric]:
     """Per-branch and overall max (and RMS) of |test - ref| for one field.
 
     Relative to ``scale`` (unit ``""``) or, when it is None, absolute in m.
+    Outside the jump ``windows``; ``<key>_max_raw`` over every sample.
     """
     unit = "" if scale else "m"
     norm = scale or 1.0
     out, worst, where, sq, span = [], None, "", 0.0, 0.0
+    raw, raw_where, excluded = None, "", []
     for branch in BRANCHES:
         names = [f"{key}_max_{branch}"] + ([f"{key}_rms_{branch}"] if rms else [])
-        diff = _branch_difference(test, ref, branch, attr)
+        diff = _branch_difference(test, ref, branch, attr, windows)
         if diff is None:
             out += [_undefined(n, f"no common h0 range on the {branch} branch", unit) for n in names]
             continue
-        x, d, _ = diff
+        x = diff.x
         note = f"h0 {x[0] * 1e9:.3g} .. {x[-1] * 1e9:.3g} nm"
+        if diff.windows:
+            shown = [w.describe() for w in diff.windows]
+            excluded += shown
+            note += "; outside the " + ", ".join(shown)
+        k = int(np.argmax(np.abs(diff.raw)))
+        if raw is None or abs(diff.raw[k]) > raw:
+            w = diff.window_at(k)
+            raw = float(abs(diff.raw[k]))
+            raw_where = f"largest at h0 = {x[k] * 1e9:.3g} nm, " + (
+                f"in the {w.describe()}" if w is not None else f"off the jumps ({branch})")
+        if not diff.keep.any():
+            out += [_undefined(n, f"{note}: nothing outside the jump windows", unit) for n in names]
+            continue
+        d = np.where(diff.keep, diff.off, 0.0)
         k = int(np.argmax(np.abs(d)))
         big = float(abs(d[k]))
         out.append(Metric(names[0], big / norm, unit, absolute=big, reference=scale,
@@ -175,18 +229,27 @@ def _curve_metrics(test: Result, ref: Result, attr: str, key: str, scale: float 
         if worst is None or big > worst:
             worst, where = big, f"largest at h0 = {x[k] * 1e9:.3g} nm ({branch})"
         if rms:
-            r = _rms(x, d)
+            r, s = _rms(x, diff.off, diff.keep)
             out.append(Metric(names[1], r / norm, unit, absolute=r, reference=scale, note=note))
-            sq += r * r * (x[-1] - x[0])
-            span += x[-1] - x[0]
+            sq += r * r * s
+            span += s
     head_names = [f"{key}_max"] + ([f"{key}_rms"] if rms else [])
     if worst is None:
-        return [_undefined(n, "the runs share no h0 range", unit) for n in head_names] + out
-    head = [Metric(head_names[0], worst / norm, unit, absolute=worst, reference=scale, note=where)]
-    if rms:
-        r = float(np.sqrt(sq / span))
-        head.append(Metric(head_names[1], r / norm, unit, absolute=r, reference=scale,
-                           note="h0-average over both branches"))
+        why = "the runs share no h0 range" if raw is None else "nothing outside the jump windows"
+        head = [_undefined(n, why, unit) for n in head_names]
+    else:
+        off = "; outside the " + ", ".join(excluded) if excluded else ""
+        head = [Metric(head_names[0], worst / norm, unit, absolute=worst, reference=scale,
+                       note=where + off)]
+        if rms:
+            r = float(np.sqrt(sq / span))
+            head.append(Metric(head_names[1], r / norm, unit, absolute=r, reference=scale,
+                               note="h0-average over both branches" + off))
+    if raw is not None:
+        head.append(Metric(f"{key}_max_raw", raw / norm, unit, absolute=raw, reference=scale,
+                           note=raw_where))
+    else:
+        head.append(_undefined(f"{key}_max_raw", "the runs share no h0 range", unit))
     return head + out
 
 
@@ -222,7 +285,23 @@ def _jump_metrics(test: Result, ref: Result, labels: tuple[str, str]) -> list[Me
     return out
 
 
-def _profile_metric(test: Result, ref: Result) -> Metric:
+def _profile_metrics(test: Result, ref: Result, windows: list[JumpWindow]) -> list[Metric]:
+    """``profile_max`` (matched profiles outside the jump windows) and ``profile_max_raw``."""
+    pb = ref.profiles
+    inside = np.zeros(0 if pb is None else len(pb), dtype=bool)
+    for w in windows if pb is not None else ():
+        inside |= (pb.branch == w.branch) & w.contains(pb.h0)
+    off = _profile_metric(test, ref, skip=inside)
+    raw = _profile_metric(test, ref, skip=None)
+    raw = Metric("profile_max_raw", raw.value, raw.unit, raw.absolute, raw.reference, raw.status,
+                 raw.note)
+    if inside.any() and off.defined:
+        off = Metric(off.name, off.value, off.unit, off.absolute, off.reference, off.status,
+                     off.note + f"; {int(inside.sum())} profiles in jump windows left out")
+    return [off, raw]
+
+
+def _profile_metric(test: Result, ref: Result, skip: np.ndarray | None) -> Metric:
     name = "profile_max"
     pa, pb = test.profiles, ref.profiles
     if pa is None or pb is None or not len(pa) or not len(pb):
@@ -233,6 +312,8 @@ def _profile_metric(test: Result, ref: Result) -> Metric:
     keep = pb.r <= r_hi
     worst, n, at = 0.0, 0, None
     for k in range(len(pb)):
+        if skip is not None and skip[k]:
+            continue
         same = np.flatnonzero((pa.branch == pb.branch[k]) & (np.abs(pa.h0 - pb.h0[k]) < PROFILE_MATCH * z0))
         if not len(same):
             continue
@@ -274,7 +355,9 @@ def compare_results(
         Keys: ``force_max``, ``force_rms`` (and per branch),
         ``pull_off``, ``dissipation``, ``contact_radius_max`` (and per
         branch), ``max_contact_radius``, ``u0_max`` (m, and per branch),
-        ``profile_max`` (z0), ``jump_in_shift``, ``jump_out_shift`` (m).
+        ``profile_max`` (z0), ``jump_in_shift``, ``jump_out_shift`` (m);
+        curve and profile metrics off the jumps, each with a
+        ``<key>_max_raw`` over every sample.
     """
     if check_case:
         da, db = test.case.to_dict(), reference.case.to_dict()
@@ -285,16 +368,18 @@ def compare_results(
               reference_label or f"{reference.solver}/{reference.method}")
     p_a, p_b = pull_off_force(test), pull_off_force(reference)
     f_scale = p_b if p_b else float(np.max(np.abs(reference.force))) or 1.0
+    windows = jump_windows(test, reference)
     metrics: list[Metric] = []
-    metrics += _curve_metrics(test, reference, "force", "force", f_scale, rms=True)
+    metrics += _curve_metrics(test, reference, "force", "force", f_scale, rms=True, windows=windows)
     metrics.append(_relative("pull_off", p_a, p_b, "pull-off force"))
     metrics.append(_relative("dissipation", dissipated_energy(test), dissipated_energy(reference),
                              "closed loop (dissipated energy)"))
     metrics += _curve_metrics(test, reference, "contact_radius", "contact_radius",
-                              float(reference.contact_radius.max()) or None, rms=False)
+                              float(reference.contact_radius.max()) or None, rms=False,
+                              windows=windows)
     metrics.append(_relative("max_contact_radius", float(test.contact_radius.max()),
                              float(reference.contact_radius.max()), "contact"))
-    metrics += _curve_metrics(test, reference, "u0", "u0", None, rms=False)
-    metrics.append(_profile_metric(test, reference))
+    metrics += _curve_metrics(test, reference, "u0", "u0", None, rms=False, windows=windows)
+    metrics += _profile_metrics(test, reference, windows)
     metrics += _jump_metrics(test, reference, labels)
     return Comparison(labels[0], labels[1], {m.name: m for m in metrics})

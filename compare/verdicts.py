@@ -4,6 +4,12 @@ Each rule is a named threshold on one metric of :mod:`compare.metrics`.
 Relative metrics are fractions (0.01 = 1 %), lengths are in m, profile
 differences in units of z0. The report prints this table of thresholds,
 so a verdict can always be traced to its rule.
+
+Curve and profile rules judge the differences off the jumps
+(:mod:`compare.jump_windows`): at a jump a tiny shift of its position,
+judged by the jump-shift rule, shows up as a large curve difference. The
+verdict sentence still gives the raw maximum when it is larger, with
+where it is.
 """
 
 from __future__ import annotations
@@ -72,11 +78,11 @@ class Rule:
 RULES = (
     Rule("pull_off", "pull-off force", PULL_OFF_TOL),
     Rule("dissipation", "dissipated energy", DISSIPATION_TOL),
-    Rule("force_rms", "force curve (RMS, of pull-off)", FORCE_RMS_TOL),
-    Rule("force_max", "force curve (max, of pull-off)", FORCE_MAX_TOL),
+    Rule("force_rms", "force curve (RMS off the jumps, of pull-off)", FORCE_RMS_TOL),
+    Rule("force_max", "force curve (max off the jumps, of pull-off)", FORCE_MAX_TOL),
     Rule("max_contact_radius", "max contact radius", CONTACT_RADIUS_TOL),
-    Rule("u0_max", "central deformation (max)", U0_TOL, "m"),
-    Rule("profile_max", "surface profiles (max)", PROFILE_TOL, "z0"),
+    Rule("u0_max", "central deformation (max off the jumps)", U0_TOL, "m"),
+    Rule("profile_max", "surface profiles (max off the jumps)", PROFILE_TOL, "z0"),
     Rule("jump_in_shift", "jump into contact (h0 shift)", JUMP_SHIFT_TOL, "m"),
     Rule("jump_out_shift", "jump out of contact (h0 shift)", JUMP_SHIFT_TOL, "m"),
 )
@@ -115,6 +121,10 @@ def case_verdicts(cmp: Comparison, scope: str = "case") -> list[Verdict]:
         else:
             how = f"differs by {rule.format(abs(m.value))} from the {cmp.reference}"
         sentence = f"half-space {rule.label} {how} ({'within' if ok else 'outside'} the {limit} threshold)"
+        raw = cmp.metrics.get(f"{rule.metric}_raw")
+        if raw is not None and raw.defined and abs(raw.value) > abs(m.value) * (1 + 1e-9):
+            sentence += (f"; the raw maximum over every sample is {rule.format(abs(raw.value))}, "
+                         f"{raw.note}")
         out.append(Verdict(scope, rule.label, rule.format(m.value), limit,
                            "agrees" if ok else "differs", sentence))
     return out
