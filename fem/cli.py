@@ -20,7 +20,7 @@ def register(subparsers) -> None:
     p.add_argument("--vtk-at", type=float, action="append", default=[], metavar="H0",
                    help="also write the steps at this nominal separation, m (repeatable)")
     p.add_argument("--vtk-3d", action="store_true", help="also write 3-D revolved surfaces")
-    p.add_argument("--no-png", action="store_true", help="no off-screen PNG of the contact zone")
+    p.add_argument("--no-png", action="store_true", help="no contact_max_load.png / contact_pull_off.png")
     p.add_argument("--method", choices=("condensed", "newton"), help="step solver (fem.method)")
     p.set_defaults(func=_run)
 
@@ -41,7 +41,7 @@ def _run(args: argparse.Namespace) -> int:
         from fem.vtk import VtkSeries
 
         series = VtkSeries(args.vtk, every=args.vtk_every, at_h0=tuple(args.vtk_at),
-                           revolve=args.vtk_3d, png=not args.no_png)
+                           revolve=args.vtk_3d, png=not args.no_png, drive=case.drive)
     update, close = progress_for(args, "fem")
     try:
         result = solve(case, progress=update, on_step=series, extra_h0=tuple(args.vtk_at))

@@ -9,9 +9,13 @@ Pa, 0 elsewhere). Cell data (element means of the quadrature values):
 ``stress_rr/zz/tt/rz`` and ``von_mises`` (Pa), and the internal variables
 ``internal_k_rr/zz/tt/rz`` (Pa). The series is staged in a temporary
 folder and moved into place only when complete. Optionally a 3-D
-revolved surface (``revolved_*.vtp``) and an off-screen PNG of the
-contact zone (pyvista; skipped with a logged reason where the machine
-cannot render).
+revolved surface (``revolved_*.vtp``). Unless ``png=False``, two PNGs of
+the deformed contact zone (:mod:`fem.contact_plot`, matplotlib, so no
+GPU context is needed): ``contact_max_load.png`` at the largest
+compressive force and ``contact_pull_off.png`` at pull-off (the most
+negative force on the retract branch, as in
+:func:`vecontact.observables.pull_off_force`); both steps are also
+written to the series.
 """
 
 from __future__ import annotations
@@ -25,7 +29,9 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from fem.contact_plot import ContactView, plot_contact, view_extent
 from fem.forms import stress
+from vecontact.observables import contact_radius
 
 __all__ = ["VtkSeries"]
 
@@ -52,18 +58,30 @@ class VtkSeries:
     revolve
         Also write a 3-D revolved surface per written step.
     png
-        Render the last written step's contact zone to ``contact.png``.
+        Draw ``contact_max_load.png`` and ``contact_pull_off.png``.
+    drive
+        The case's drive (tells the retract branch for the pull-off);
+        without it the most negative force of the run is taken.
     """
 
-    def __init__(self, out_dir, *, every: int = 10, at_h0=(), revolve=False, png=True):
+    #: PNGs this series owns: a new series replaces or removes them
+    PNG_FILES = ("contact_max_load.png", "contact_pull_off.png", "contact.png")
+
+    def __init__(self, out_dir, *, every: int = 10, at_h0=(), revolve=False, png=True,
+                 drive=None):
         self.out = Path(out_dir)
         self.out.parent.mkdir(parents=True, exist_ok=True)
         self.out.mkdir(parents=True, exist_ok=True)
         self.stage = Path(tempfile.mkdtemp(dir=self.out, prefix=".staging-"))
         self.every, self.at_h0 = every, tuple(at_h0)
         self.revolve, self.png = revolve, png
+        self.drive = drive
         self.entries: list[tuple[float, str]] = []
         self._last = None
+        #: (force, system, state, index) at the largest force and at pull-off
+        self._max_load = self._pull_off = None
+        #: after close: PNG name -> the pictured state (ContactView)
+        self.pictures: dict[str, ContactView] = {}
 
     def __call__(self, system, state, index: int) -> None:
         want = (self.every and index % self.every == 0) or index == 0 or any(
@@ -71,6 +89,17 @@ class VtkSeries:
         self._last = (system, state, index)
         if want:
             self._write(system, state, index)
+        if self.png:
+            self._track(system, state, index)
+
+    def _track(self, system, state, index: int) -> None:
+        m = system.model
+        force = m.traction.total_force(state.u[m.surface], state.h0)
+        if self._max_load is None or force > self._max_load[0]:
+            self._max_load = (force, system, state, index)
+        retract = self.drive is None or self.drive.branches(np.array([state.t]))[0] == "retract"
+        if retract and (self._pull_off is None or force < self._pull_off[0]):
+            self._pull_off = (force, system, state, index)
 
     def _fields(self, system, state):
         m, law = system.model, system.law
@@ -98,11 +127,11 @@ class VtkSeries:
             hk = state.hist[k].mean(axis=-1)
             for i, c in enumerate(("rr", "zz", "tt", "rz")):
                 cell[f"internal_{k}_{c}"] = hk[i]
-        return disp, {"displacement": disp, "gap": gap, "traction": trac}, cell
+        return disp, {"displacement": disp, "gap": gap, "traction": trac}, cell, surf_nodes
 
     def _write(self, system, state, index: int) -> None:
         m = system.model
-        disp, point, cell = self._fields(system, state)
+        disp, point, cell, _ = self._fields(system, state)
         pts = np.zeros((m.mesh.p.shape[1], 3))
         pts[:, :2] = m.mesh.p.T + disp[:, :2]
         cells = np.vstack((m.mesh.t, m.mesh.t2f + m.mesh.nvertices)).T
@@ -128,9 +157,27 @@ class VtkSeries:
         vol.save(self.stage / f"revolved_{index:05d}.vtp")
 
     def close(self) -> Path:
-        """Write the last step (if not yet), the .pvd and the PNG; move into place."""
+        """Write the last step (if not yet), the .pvd and the PNGs; move into place."""
         if self._last is not None and (not self.entries or self.entries[-1][0] != self._last[1].t):
             self._write(*self._last)
+        pictures = {"contact_max_load.png": (self._max_load, "largest compressive force"),
+                    "contact_pull_off.png": (self._pull_off, "pull-off")}
+        if self.png:
+            views = {}
+            for name, (found, what) in pictures.items():
+                if found is None:
+                    log.warning("no %s picture: the drive has no retract branch", what)
+                    continue
+                _, system, state, index = found
+                if all(t != state.t for t, _ in self.entries):
+                    self._write(system, state, index)  # the pictured step is in the series too
+                views[name] = (self._view(system, state), what)
+            # one radius for both, so the two pictures can be compared by eye
+            extent = max((view_extent(v) for v, _ in views.values()), default=None)
+            for name, (view, what) in views.items():
+                plot_contact(view, self.stage / name, what=what, extent=extent)
+                self.pictures[name] = view
+        self.entries.sort()
         lines = ['<?xml version="1.0"?>',
                  '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
                  "  <Collection>"]
@@ -138,10 +185,10 @@ class VtkSeries:
                   for t, f in self.entries]
         lines += ["  </Collection>", "</VTKFile>", ""]
         (self.stage / "sphere.pvd").write_text("\n".join(lines))
-        if self.png and self.entries:
-            self._render(self.stage / self.entries[-1][1], self.stage / "contact.png")
         for old in self.out.glob("step_*.vtu"):
             old.unlink()
+        for name in self.PNG_FILES:  # a picture of an earlier run must not pass for this one's
+            (self.out / name).unlink(missing_ok=True)
         for item in self.stage.iterdir():
             os.replace(item, self.out / item.name)
         shutil.rmtree(self.stage, ignore_errors=True)
@@ -151,21 +198,15 @@ class VtkSeries:
         """Drop the staged files (the series is complete or absent)."""
         shutil.rmtree(self.stage, ignore_errors=True)
 
-    @staticmethod
-    def _render(vtu: Path, png: Path) -> None:
-        try:
-            os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-            import pyvista as pv
-
-            pv.OFF_SCREEN = True
-            grid = pv.read(vtu)
-            r_zoom = 1e-6
-            clip = grid.clip_box((0.0, r_zoom, -1.0, 0.5 * r_zoom, -1.0, 1.0), invert=False)
-            plotter = pv.Plotter(off_screen=True, window_size=(900, 500))
-            plotter.add_mesh(clip if clip.n_points else grid, scalars="von_mises", show_edges=True,
-                             cmap="viridis")
-            plotter.view_xy()
-            plotter.screenshot(str(png))
-            plotter.close()
-        except Exception as exc:  # rendering is a convenience: never fail the run
-            log.warning("no PNG rendered (this machine cannot render off-screen: %s)", exc)
+    def _view(self, system, state) -> ContactView:
+        m = system.model
+        disp, point, cell, surf = self._fields(system, state)
+        points = m.mesh.p.T + disp[:, :2]
+        gap = point["gap"][surf]
+        return ContactView(
+            points=points, triangles=np.vstack((m.mesh.t, m.mesh.t2f + m.mesh.nvertices)).T,
+            stress_zz=cell["stress_zz"], surface_points=points[surf], surface_gap=gap,
+            surface_traction=point["traction"][surf], h0=state.h0, t=state.t,
+            force=m.traction.total_force(state.u[m.surface], state.h0),
+            contact_radius=float(contact_radius(m.surface_r, gap, m.traction.forces.z0)[0]),
+            mirror=m.mirror, sphere_radius=m.sphere_radius, z0=m.traction.forces.z0)

@@ -1,4 +1,9 @@
-"""PNG plots of one Result (published units: nm, nN). matplotlib, Agg."""
+"""PNG plots of one Result (published units: nm, nN).
+
+matplotlib :class:`~matplotlib.figure.Figure` objects saved directly (Agg
+canvas): no pyplot state, no backend switch, so plotting from a library
+call never changes the caller's matplotlib set-up.
+"""
 
 from __future__ import annotations
 
@@ -9,24 +14,41 @@ import numpy as np
 from vecontact.drive import APPROACH, RETRACT
 from vecontact.result import Result
 
-__all__ = ["plot_result"]
+__all__ = ["plot_result", "profile_view_radius"]
 
 NM = 1e9
 NN = 1e9
 
 
-def _pyplot():
-    import matplotlib
+def _figure():
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=(6, 4.2), dpi=110)
+    return fig, fig.subplots()
 
-    return plt
+
+def profile_view_radius(r: np.ndarray, gap: np.ndarray, gap_limit: float) -> float:
+    """Radius (m) beyond which every profile has left the plotted gap range.
+
+    The surface deformation of a half-space decays only like 1/r, so the
+    profiles never become exactly undeformed; what the eye can see is
+    where they run out of the ``gap < gap_limit`` window, and beyond that
+    they all follow the undeformed sphere. 10 % is added as a margin;
+    the whole grid is kept when some profile is still inside at its end.
+    """
+    inside = np.asarray(gap) < gap_limit
+    if not inside.any():
+        return float(r[-1])
+    last = int(np.flatnonzero(inside.any(axis=0))[-1])
+    if last == len(r) - 1:
+        return float(r[-1])
+    return float(min(r[-1], 1.1 * r[last + 1]))
 
 
 def plot_result(result: Result, out_dir: str | Path) -> list[Path]:
     """Write force.png, deformation.png, contact_radius.png (and profiles.png)."""
-    plt = _pyplot()
+    from matplotlib import colormaps
+
     out = Path(out_dir)
     written = []
     panels = (
@@ -36,7 +58,7 @@ def plot_result(result: Result, out_dir: str | Path) -> list[Path]:
     )
     title = f"{result.solver} / {result.method}"
     for name, attr, scale, label in panels:
-        fig, ax = plt.subplots(figsize=(6, 4.2), dpi=110)
+        fig, ax = _figure()
         for branch, style in ((APPROACH, "-"), (RETRACT, "--")):
             m = result.on_branch(branch)
             if m.any():
@@ -51,21 +73,21 @@ def plot_result(result: Result, out_dir: str | Path) -> list[Path]:
         ax.legend()
         fig.tight_layout()
         fig.savefig(out / name)
-        plt.close(fig)
         written.append(out / name)
     prof = result.profiles
     if prof is not None and len(prof):
-        fig, ax = plt.subplots(figsize=(6, 4.2), dpi=110)
-        colors = plt.cm.viridis(np.linspace(0, 1, len(prof)))
+        fig, ax = _figure()
+        colors = colormaps["viridis"](np.linspace(0, 1, len(prof)))
         for k in range(len(prof)):
             style = "-" if prof.branch[k] == APPROACH else "--"
             ax.plot(prof.r * NM, prof.gap[k] * NM, style, color=colors[k], lw=1)
         ax.set_xlabel("r (nm)")
         ax.set_ylabel("gap h(r) (nm)")
-        ax.set_ylim(0, max(5.0, min(30.0, float(np.percentile(prof.gap, 50)) * NM)))
+        top = max(5.0, min(30.0, float(np.percentile(prof.gap, 50)) * NM))
+        ax.set_ylim(0, top)
+        ax.set_xlim(0, profile_view_radius(prof.r, prof.gap, top / NM) * NM)
         ax.set_title(f"{title}: profiles (solid approach, dashed retract)")
         fig.tight_layout()
         fig.savefig(out / "profiles.png")
-        plt.close(fig)
         written.append(out / "profiles.png")
     return written
