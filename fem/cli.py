@@ -9,17 +9,18 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    from vecontact.cli import add_case_arguments
+    from vecontact.cli import add_case_arguments, add_output_argument
 
     p = subparsers.add_parser("fem", help="finite-element model of a finite sphere (audit)")
     add_case_arguments(p, out_default="vecontact-out-fem")
-    p.add_argument("--vtk", metavar="DIR", help="write a ParaView time series (.pvd of .vtu) here")
+    add_output_argument(p, "--vtk", metavar="DIR",
+                        help="write a ParaView time series (.pvd of .vtu) here")
     p.add_argument("--vtk-every", type=int, default=10, metavar="N",
                    help="write every N-th step (default %(default)s; 0 = only --vtk-at)")
     p.add_argument("--vtk-at", type=float, action="append", default=[], metavar="H0",
                    help="also write the steps at this nominal separation, m (repeatable)")
     p.add_argument("--vtk-3d", action="store_true", help="also write 3-D revolved surfaces")
-    p.add_argument("--no-png", action="store_true", help="no off-screen PNG of the contact zone")
+    p.add_argument("--no-png", action="store_true", help="no contact_max_load.png / contact_pull_off.png")
     p.add_argument("--method", choices=("condensed", "newton"), help="step solver (fem.method)")
     p.set_defaults(func=_run)
 
@@ -40,7 +41,7 @@ def _run(args: argparse.Namespace) -> int:
         from fem.vtk import VtkSeries
 
         series = VtkSeries(args.vtk, every=args.vtk_every, at_h0=tuple(args.vtk_at),
-                           revolve=args.vtk_3d, png=not args.no_png)
+                           revolve=args.vtk_3d, png=not args.no_png, drive=case.drive)
     update, close = progress_for(args, "fem")
     try:
         result = solve(case, progress=update, on_step=series, extra_h0=tuple(args.vtk_at))
