@@ -31,9 +31,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from compare.sweep.execute import DaskExecutor, ProcessExecutor, SerialExecutor
-from compare.sweep.runner import run_sweep
-from compare.sweep.spec import parse_sweep
+from sweep.execute import DaskExecutor, ProcessExecutor, SerialExecutor
+from sweep.runner import run_sweep
+from sweep.spec import parse_sweep
 from vecontact.cli import parse_assignment
 
 CASE7_GRID = {"forces.hamaker": [1e-20, 5e-20, 1e-19], "drive.speed": {"logspace": [1e-8, 1e-4, 12]}}

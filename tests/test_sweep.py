@@ -19,11 +19,11 @@ from pathlib import Path
 import psutil
 import pytest
 
-from compare.sweep import execute
-from compare.sweep.execute import DaskExecutor, ProcessExecutor, SerialExecutor, Task, run_point
-from compare.sweep.runner import run_sweep
-from compare.sweep.spec import load_sweep
-from compare.sweep.store import METRICS, SweepStore
+from sweep import execute
+from sweep.execute import DaskExecutor, ProcessExecutor, SerialExecutor, Task, run_point
+from sweep.runner import run_sweep
+from sweep.spec import load_sweep
+from sweep.store import METRICS, SweepStore
 
 REDUCED = """\
 [set]

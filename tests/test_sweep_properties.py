@@ -33,9 +33,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compare.sweep.execute import Task, run_point
-from compare.sweep.spec import parse_sweep
-from compare.sweep.store import SweepStore
+from sweep.execute import Task, run_point
+from sweep.spec import parse_sweep
+from sweep.store import SweepStore
 from vecontact.case import DEFAULT_CASE_TOML, load_case
 from vecontact.cli import main
 from vecontact.errors import CaseError

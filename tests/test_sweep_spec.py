@@ -9,9 +9,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from compare.sweep import spec as spec_mod
-from compare.sweep.cli import parse_grid
-from compare.sweep.spec import DEFAULT_SWEEP_TOML, case_key, load_sweep, parse_sweep
+from sweep import spec as spec_mod
+from sweep.cli import parse_grid
+from sweep.spec import DEFAULT_SWEEP_TOML, case_key, load_sweep, parse_sweep
 from vecontact.case import default_case
 from vecontact.errors import CaseError
 

@@ -16,9 +16,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from compare.sweep.execute import ProcessExecutor, Task
-from compare.sweep.spec import SweepSpec
-from compare.sweep.store import SweepStore
+from sweep.execute import ProcessExecutor, Task
+from sweep.spec import SweepSpec
+from sweep.store import SweepStore
 
 __all__ = ["SweepReport", "run_sweep"]
 
@@ -75,7 +75,7 @@ def run_sweep(
     out_dir
         Output folder (``records/``, ``cases/``, ``sweep.csv``, ...).
     executor
-        A :mod:`compare.sweep.execute` executor (not yet entered);
+        A :mod:`sweep.execute` executor (not yet entered);
         default :class:`ProcessExecutor` on every CPU.
     rerun_failed
         Also run the points whose record is a failure.

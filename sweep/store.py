@@ -11,7 +11,7 @@ Layout of ``OUT/``::
 
 The records are the truth. A record is written only after the case's
 folder is complete, through a temporary file and an atomic rename, and
-its name is the case key (:func:`compare.sweep.spec.case_key`): a crash
+its name is the case key (:func:`sweep.spec.case_key`): a crash
 leaves either no record (the case runs again) or a complete one (it is
 skipped), and there cannot be two rows for one case. The tables are
 rebuilt from the records, also atomically, so they may lag behind the
@@ -146,7 +146,7 @@ class SweepStore:
         point : SweepPoint
             The case.
         outcome : Outcome
-            What the executor returned (:class:`compare.sweep.execute.Outcome`).
+            What the executor returned (:class:`sweep.execute.Outcome`).
         solver
             Solver name.
         """

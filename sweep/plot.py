@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from compare.sweep.store import SweepStore
+from sweep.store import SweepStore
 
 __all__ = ["load_rows", "plot_sweep"]
 

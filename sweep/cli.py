@@ -1,7 +1,7 @@
 """``vecontact sweep``: a parameter study, resumable, on processes or Dask.
 
 With no arguments it runs the MODEL.md section 8 case 7 sweep
-(:data:`compare.sweep.spec.DEFAULT_SWEEP_TOML`) into ``./vecontact-out``.
+(:data:`sweep.spec.DEFAULT_SWEEP_TOML`) into ``./vecontact-out``.
 Exit status 0 when every case succeeded, 1 when some failed (they are
 recorded in the table), 2 for a bad sweep file or argument.
 """
@@ -29,7 +29,7 @@ def parse_grid(text: str) -> tuple[str, Any]:
 
 
 def _executor(args: argparse.Namespace):
-    from compare.sweep.execute import EXECUTORS
+    from sweep.execute import EXECUTORS
 
     kind = args.executor or ("dask" if args.scheduler else "processes")
     if args.scheduler and kind != "dask":
@@ -44,8 +44,8 @@ def _executor(args: argparse.Namespace):
 
 
 def _run(args: argparse.Namespace) -> int:
-    from compare.sweep.runner import run_sweep
-    from compare.sweep.spec import load_sweep
+    from sweep.runner import run_sweep
+    from sweep.spec import load_sweep
 
     spec = load_sweep(
         args.sweep,
@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
     report = run_sweep(spec, args.out, executor=executor, rerun_failed=args.rerun_failed,
                        progress=not args.quiet)
     if args.plot:
-        from compare.sweep.plot import plot_sweep
+        from sweep.plot import plot_sweep
 
         plot_sweep(args.out)
     if not args.quiet:
