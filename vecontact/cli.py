@@ -31,7 +31,8 @@ COMMAND_MODULES = (
     "fem.cli",
     "meshes.cli",
     "compare.cli",
-    "compare.sweep.cli",
+    "sweep.cli",
+    "fit.cli",
 )
 
 

@@ -1,0 +1,368 @@
+"""The fit: bounded least squares over one or more curves, with uncertainties.
+
+Method. The free parameters (:mod:`fit.params`) are mapped to fit
+variables x (ln of positive physical parameters; nuisance parameters
+scaled linearly). The residual is the weighted, binned force difference
+of :mod:`fit.residual`, concatenated over all curves: the curves share
+one set of physical parameters, which is what makes the creep times
+identifiable from curves at several speeds. It is minimised by
+``scipy.optimize.least_squares`` (trust-region reflective, bounded).
+
+Jacobian. Forward differences of step ``diff_step`` in x for the
+parameters that need a solver run (the physical ones and the contact
+offset), all in one parallel batch; the force offset and slope enter
+linearly and get exact columns.
+
+Starts. ``n_starts`` starting points: the case's values and
+``n_starts - 1`` deterministic pseudo-random ones within a factor 3 of
+them. Each start gets ``probe_nfev`` evaluations; the best is then run to
+convergence.
+
+Uncertainties. ``cov = s^2 (J^T J)^-1`` at the optimum with
+``s^2 = sum r^2 / (m - n)`` (the residual scales the covariance, so the
+weights need only be right relatively), computed through the SVD of J:
+directions with singular values below ``1e-6`` of the largest are not
+determined by the data at all and give sigma = inf. A parameter is
+*identified* when its relative sigma is below 30 % (ln-parameters;
+nuisance parameters: sigma below z0 for the contact offset, 5 % of the
+force range for the baseline) and it did not end at a bound.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from fit.data import Curve
+from fit.forward import Drive, ForwardRunner, drive_for
+from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
+from fit.residual import Bins, bin_curve
+from vecontact.case import Case
+from vecontact.errors import CaseError
+
+__all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves"]
+
+log = logging.getLogger(__name__)
+
+#: relative sigma (of ln-parameters) above which a parameter counts as not identified
+IDENTIFIED_REL_SIGMA = 0.3
+#: singular values of J below this fraction of the largest are undetermined directions
+SINGULAR_CUTOFF = 1e-6
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Settings of a fit (defaults are what ``vecontact fit`` uses)."""
+
+    n_bins: int = 40  # resampled points per segment
+    n_knots: int = 12  # drive knots per segment
+    n_starts: int = 3
+    probe_nfev: int = 2  # evaluations per start before the best one is continued
+    max_nfev: int = 30
+    diff_step: float = 0.01  # forward-difference step in the fit variables
+    workers: int | None = None  # processes (default min(2, CPUs))
+    coarse: bool = True  # coarse-but-converged numerics (fit.forward.FIT_COARSENING)
+    per_curve: bool = False  # nuisance parameters per curve instead of shared
+    fix: tuple[str, ...] = ()  # nuisance keys held at their start value
+    nuisance: tuple[str, ...] = DEFAULT_NUISANCE
+
+
+@dataclass
+class CurveFit:
+    """Per-curve outcome (``fit.json`` ``curves``) and what the plots need."""
+
+    curve: Curve
+    bins: Bins
+    model_raw: np.ndarray  # model force at every sample, N
+    baseline_raw: np.ndarray  # fitted baseline at every sample, N
+    h0_offset: float  # m
+    pull_off_measured: float | None
+    pull_off_fitted: float | None
+    rms: float
+
+    def to_dict(self) -> dict:
+        return {
+            "file": self.curve.file,
+            "n_points": len(self.curve),
+            "spring_constant_N_per_m": self.curve.spring_constant,
+            "pull_off_measured_N": self.pull_off_measured,
+            "pull_off_fitted_N": self.pull_off_fitted,
+            "rms_N": self.rms,
+        }
+
+
+@dataclass
+class FitResult:
+    case: Case  # the case with the fitted physical values
+    free: list[Free]
+    value: np.ndarray
+    sigma: np.ndarray
+    identified: np.ndarray
+    correlation: np.ndarray
+    residual_rms: float
+    n_forward_runs: int
+    wall_time: float
+    curves: list[CurveFit]
+    cost: float
+    starts: list[dict] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def parameters(self) -> dict[str, dict]:
+        return {
+            f.key: {"value": float(v), "sigma": float(s), "identified": bool(i)}
+            for f, v, s, i in zip(self.free, self.value, self.sigma, self.identified, strict=True)
+        }
+
+
+def _baseline_start(curve: Curve) -> float:
+    """Median force of the 10 % of samples farthest from the sample."""
+    far = np.argsort(curve.h0)[-max(5, len(curve) // 10):]
+    return float(np.median(curve.force[far]))
+
+
+def _contact_start(curve: Curve) -> float:
+    """h0 offset that puts the approach force minimum (the snap in) at h0 = 0."""
+    appr = curve.segment == 0
+    return -float(curve.h0[appr][np.argmin(curve.force[appr])])
+
+
+def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> list[Free]:
+    groups = [[i] for i in range(len(curves))] if settings.per_curve else [list(range(len(curves)))]
+    span_f = max(float(np.ptp(np.concatenate([c.force for c in curves]))), 1e-30)
+    span_h = max(float(np.ptp(np.concatenate([c.h0 for c in curves]))), 20 * case.forces.z0)
+    out = []
+    for key in settings.nuisance:
+        if key in settings.fix:
+            continue
+        for g in groups:
+            name = key if not settings.per_curve else f"{key}[{g[0]}]"
+            curve = g[0] if settings.per_curve else None
+            if key == "data.force_offset":
+                start = float(np.mean([_baseline_start(curves[i]) for i in g]))
+                out.append(Free(name, start, start - 2 * span_f, start + 2 * span_f, log=False,
+                                scale=span_f, curve=curve))
+            elif key == "data.h0_offset":
+                start = float(np.mean([_contact_start(curves[i]) for i in g]))
+                out.append(Free(name, start, start - span_h, start + span_h, log=False,
+                                scale=case.forces.z0, curve=curve))
+            elif key == "data.force_slope":
+                s = span_f / span_h
+                out.append(Free(name, 0.0, -10 * s, 10 * s, log=False, scale=s, curve=curve))
+    return out
+
+
+class _Problem:
+    """Residual and Jacobian of the joint fit (caches the last model runs)."""
+
+    def __init__(self, case: Case, curves: list[Curve], free: list[Free], settings: FitSettings,
+                 runner: ForwardRunner):
+        self.case, self.curves, self.free, self.settings, self.runner = case, curves, free, settings, runner
+        self.bins = [bin_curve(c, settings.n_bins) for c in curves]
+        self.drives: list[Drive] = [drive_for(c, settings.n_knots) for c in curves]
+        self.physical = [i for i, f in enumerate(free) if not f.is_nuisance]
+        self._cache: dict[bytes, list[np.ndarray]] = {}
+
+    # -- parameters -----------------------------------------------------------
+    def case_at(self, x: np.ndarray) -> Case:
+        return case_with(self.case, {self.free[i].key: float(self.free[i].from_x(x[i])) for i in self.physical})
+
+    def nuisance(self, x: np.ndarray, key: str, c: int) -> float:
+        for f, xi in zip(self.free, x, strict=True):
+            if f.base_key == key and (f.curve is None or f.curve == c):
+                return float(f.from_x(xi))
+        return 0.0
+
+    # -- model ------------------------------------------------------------------
+    def _tasks(self, x: np.ndarray, curves: list[int]):
+        case = self.case_at(x)
+        return [(case, self.drives[c], self.nuisance(x, "data.h0_offset", c), self.curves[c].t) for c in curves]
+
+    def models(self, x: np.ndarray) -> list[np.ndarray]:
+        key = np.asarray(x, float).tobytes()
+        if key not in self._cache:
+            if len(self._cache) > 8:
+                self._cache.clear()
+            self._cache[key] = self.runner.run(self._tasks(x, list(range(len(self.curves)))))
+        return self._cache[key]
+
+    def predicted_bins(self, x: np.ndarray, models: list[np.ndarray]) -> list[np.ndarray]:
+        out = []
+        for c, (b, m) in enumerate(zip(self.bins, models, strict=True)):
+            off = self.nuisance(x, "data.force_offset", c)
+            slope = self.nuisance(x, "data.force_slope", c)
+            out.append(b.mean(m) + off + slope * b.h0)
+        return out
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        pred = self.predicted_bins(x, self.models(x))
+        return np.concatenate([(p - b.force) / b.sigma for p, b in zip(pred, self.bins, strict=True)])
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        r0 = self.residual(x)
+        jac = np.zeros((len(r0), len(x)))
+        sizes = np.cumsum([0] + [len(b.count) for b in self.bins])
+        h = self.settings.diff_step
+        batch, where = [], []
+        for j, f in enumerate(self.free):
+            if f.base_key in ("data.force_offset", "data.force_slope"):
+                for c, b in enumerate(self.bins):
+                    if f.curve is None or f.curve == c:
+                        unit = np.ones_like(b.h0) if f.base_key == "data.force_offset" else b.h0
+                        jac[sizes[c]:sizes[c + 1], j] = f.scale * unit / b.sigma
+                continue
+            step = h if x[j] + h <= f.x_bounds[1] else -h
+            xp = x.copy()
+            xp[j] += step
+            cs = [f.curve] if f.curve is not None else list(range(len(self.curves)))
+            batch += self._tasks(xp, cs)
+            where += [(j, c, step, xp) for c in cs]
+        base = self.models(x)
+        for (j, c, step, xp), m in zip(where, self.runner.run(batch) if batch else [], strict=True):
+            b = self.bins[c]
+            off = self.nuisance(xp, "data.force_offset", c)
+            slope = self.nuisance(xp, "data.force_slope", c)
+            pred = b.mean(m) + off + slope * b.h0
+            pred0 = b.mean(base[c]) + off + slope * b.h0
+            jac[sizes[c]:sizes[c + 1], j] = (pred - pred0) / b.sigma / step
+        return jac
+
+
+def _starts(free: list[Free], n: int) -> list[np.ndarray]:
+    x0 = np.array([float(f.to_x(f.start)) for f in free])
+    lo = np.array([f.x_bounds[0] for f in free])
+    hi = np.array([f.x_bounds[1] for f in free])
+    out = [x0]
+    rng = np.random.default_rng(20011)  # deterministic: a rerun gives the same fit
+    logs = np.array([f.log for f in free])
+    for _ in range(n - 1):
+        x = x0 + logs * rng.uniform(-math.log(3), math.log(3), len(free))
+        out.append(np.clip(x, lo + 1e-9, hi - 1e-9))
+    return out
+
+
+def _uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
+    """Standard deviations and correlation of the fit variables (module docstring)."""
+    dof = max(len(res) - n_free, 1)
+    s2 = float(res @ res) / dof
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
+    cov = (vt.T * inv) @ vt * s2
+    var = np.diag(cov).copy()
+    # a parameter with any weight in an undetermined direction has no finite sigma
+    null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
+    var[null] = np.inf
+    sd = np.sqrt(np.maximum(var, 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr[null, :] = np.nan
+    corr[:, null] = np.nan
+    np.fill_diagonal(corr, 1.0)
+    return sd, corr
+
+
+def _moving_min(force: np.ndarray, width: int = 5) -> float:
+    if len(force) < width:
+        return float(force.min())
+    return float(np.convolve(force, np.ones(width) / width, mode="valid").min())
+
+
+def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, float] | None] | None = None,
+               settings: FitSettings | None = None, *, progress=None) -> FitResult:
+    """Fit the free parameters of ``case`` to ``curves`` (module docstring).
+
+    Parameters
+    ----------
+    case
+        Fixed parameters and the starting values; its drive is replaced by
+        each curve's measured trajectory.
+    curves
+        Measured curves (:func:`fit.data.read_curve`).
+    free
+        ``{key: (lo, hi) or None}`` from :func:`fit.params.parse_free`;
+        empty or None: the material and the Hamaker constant. Nuisance
+        keys given here are freed in addition to the defaults.
+    settings
+        :class:`FitSettings`.
+    progress
+        Called with the number of forward runs done so far.
+    """
+    settings = settings or FitSettings()
+    free = dict(free or {})
+    if not curves:
+        raise CaseError("DATA", "at least one curve is needed")
+    extra = tuple(k for k in free if k.startswith("data.") and k not in settings.nuisance)
+    settings = FitSettings(**{**settings.__dict__, "nuisance": settings.nuisance + extra})
+    params = physical_free(case, free) + _nuisance_free(curves, case, settings)
+    start_time = time.perf_counter()
+    with ForwardRunner(settings.workers, coarse=settings.coarse) as runner:
+        runner.on_run = progress
+        problem = _Problem(case, curves, params, settings, runner)
+        lo = np.array([f.x_bounds[0] for f in params])
+        hi = np.array([f.x_bounds[1] for f in params])
+        opts = dict(jac=problem.jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
+                    ftol=1e-6, xtol=1e-4, gtol=1e-8)
+        starts = _starts(params, settings.n_starts)
+        tried = []
+        if len(starts) > 1:
+            for i, x in enumerate(starts):
+                r = least_squares(problem.residual, x, max_nfev=settings.probe_nfev, **opts)
+                tried.append({"start": i, "cost": float(r.cost), "x": r.x})
+                log.info("start %d: cost %.4g", i, r.cost)
+            best = min(tried, key=lambda d: d["cost"])["x"]
+        else:
+            best = starts[0]
+        res = least_squares(problem.residual, best, max_nfev=settings.max_nfev, **opts)
+        x = res.x
+        models = problem.models(x)
+        n_runs = runner.n_runs
+    r = problem.residual(x)
+    sd_x, corr = _uncertainty(res.jac, r, len(x))
+    value = np.array([float(f.from_x(xi)) for f, xi in zip(params, x, strict=True)])
+    sigma = np.array([v * s if f.log else f.scale * s for f, v, s in zip(params, value, sd_x, strict=True)])
+    span_f = float(np.ptp(np.concatenate([c.force for c in curves])))
+    span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
+    identified, warnings = [], []
+    for f, xi, s, v, sx in zip(params, x, sigma, value, sd_x, strict=True):
+        at_bound = min(xi - f.x_bounds[0], f.x_bounds[1] - xi) < 1e-3
+        if f.log:
+            ok = sx < IDENTIFIED_REL_SIGMA
+            what = f"relative sigma {sx:.3g}" if math.isfinite(sx) else "sigma infinite"
+        elif f.base_key == "data.h0_offset":
+            ok, what = s < case.forces.z0, f"sigma {s:.3g} m vs z0 = {case.forces.z0:g} m"
+        elif f.base_key == "data.force_offset":
+            ok, what = s < 0.05 * span_f, f"sigma {s:.3g} N vs the force range {span_f:.3g} N"
+        else:
+            ok, what = s * span_h < 0.05 * span_f, f"sigma {s:.3g} N/m"
+        if at_bound:
+            warnings.append(f"{f.key} ended at its bound ({v:.4g}): not identified")
+        elif not ok:
+            warnings.append(f"{f.key} is not identified by the data ({what})")
+        identified.append(bool(ok and not at_bound))
+    pred = problem.predicted_bins(x, models)
+    curve_fits = []
+    for c, (curve, b, m, p) in enumerate(zip(curves, problem.bins, models, pred, strict=True)):
+        base = problem.nuisance(x, "data.force_offset", c) + problem.nuisance(x, "data.force_slope", c) * curve.h0
+        retract = curve.retract
+        measured = -_moving_min((curve.force - base)[retract])
+        fitted = -float(m[retract].min())
+        curve_fits.append(CurveFit(
+            curve=curve, bins=b, model_raw=m, baseline_raw=base,
+            h0_offset=problem.nuisance(x, "data.h0_offset", c),
+            pull_off_measured=measured if measured > 0 else None,
+            pull_off_fitted=fitted if fitted > 0 else None,
+            rms=float(np.sqrt(np.mean((p - b.force) ** 2))),
+        ))
+    all_diff = np.concatenate([p - b.force for p, b in zip(pred, problem.bins, strict=True)])
+    return FitResult(
+        case=problem.case_at(x), free=params, value=value, sigma=sigma,
+        identified=np.array(identified), correlation=corr,
+        residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
+        wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),
+        starts=[{"start": d["start"], "cost": d["cost"]} for d in tried], warnings=warnings,
+    )

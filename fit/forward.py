@@ -1,0 +1,126 @@
+"""The forward model of a fit: the half-space solver on a measured trajectory.
+
+This module is the one place where a measured curve becomes a solver
+run. Today the drive is the tip-sample separation h0(t) of the curve
+(base positions were converted with h0 = Z + F/k in :mod:`fit.data`),
+as a ``path`` drive through a few knots; once the case takes a
+``[cantilever]`` (issue 10), :func:`drive_for` can hand the solver the
+base trajectory Z(t) instead, and nothing else in the fit changes.
+
+Knots: each segment of the curve is cut into ``n_knots`` equal time
+intervals and the drive passes through the mean (t, h0) of each, and
+through the first and last sample of the segment (so that the turning
+points keep their depth): that smooths the measurement noise of h0 out
+of the drive while keeping the speed of every segment.
+
+Numerics: the fit coarsens the case's settings by :data:`FIT_COARSENING`,
+a 10x looser step tolerance and a 2x longer largest drive step (README
+"Fitting measured curves" gives the error this introduces).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from fit.data import Curve
+from vecontact.case import Case, Numerics
+
+__all__ = ["FIT_COARSENING", "Drive", "ForwardRunner", "drive_for", "fit_numerics", "model_force"]
+
+#: coarse-but-converged settings for the many runs of a fit: factors on the case's values
+FIT_COARSENING = {"step_tol": 10.0, "max_drive_step": 2.0}
+
+
+def fit_numerics(numerics: Numerics, *, coarse: bool = True) -> dict[str, float]:
+    """Overrides that coarsen ``numerics`` for fitting (empty if not ``coarse``)."""
+    if not coarse:
+        return {}
+    return {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Knots of a measured drive: times (s) and measured h0 (m)."""
+
+    t: np.ndarray
+    h0: np.ndarray
+
+
+def drive_for(curve: Curve, n_knots: int = 12) -> Drive:
+    """Resampled drive path of ``curve`` (module docstring)."""
+    ts, hs = [], []
+    for s in range(curve.n_segments):
+        m = curve.segment == s
+        t, h = curve.t[m], curve.h0[m]
+        k = min(n_knots, max(1, len(t) // 4))
+        edges = np.linspace(t[0], t[-1], k + 1)
+        idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, k - 1)
+        count = np.bincount(idx, minlength=k)
+        ok = count > 0
+        ts += [t[:1], np.bincount(idx, t, minlength=k)[ok] / count[ok], t[-1:]]
+        hs += [h[:1], np.bincount(idx, h, minlength=k)[ok] / count[ok], h[-1:]]
+    t, h = np.concatenate(ts), np.concatenate(hs)
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return Drive(t[keep], h[keep])
+
+
+def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
+                *, coarse: bool = True) -> np.ndarray:
+    """Model force (N) at the times ``t_eval`` with the drive shifted by ``h0_offset``."""
+    from halfspace import solve
+
+    points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
+    run_case = case.with_overrides(
+        {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
+    )
+    result = solve(run_case)
+    return np.interp(t_eval, result.t, result.force)
+
+
+def _task(args):
+    case, drive, offset, t_eval, coarse = args
+    return model_force(case, drive, offset, t_eval, coarse=coarse)
+
+
+class ForwardRunner:
+    """Runs batches of forward models, in parallel processes when ``workers > 1``.
+
+    Parameters
+    ----------
+    workers
+        Processes (default: at most 2, and not more than the CPUs).
+    """
+
+    def __init__(self, workers: int | None = None, *, coarse: bool = True):
+        self.coarse = coarse
+        self.workers = max(1, workers if workers is not None else min(2, os.cpu_count() or 1))
+        self.n_runs = 0
+        self.on_run = None  # callback after each batch: called with the number of runs done
+        self._pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
+
+    def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray]:
+        """Model forces for each ``(case, drive, h0_offset, t_eval)``."""
+        tasks = [(*t, self.coarse) for t in tasks]
+        if self._pool is None or len(tasks) == 1:
+            out = [_task(t) for t in tasks]
+        else:
+            out = list(self._pool.map(_task, tasks))
+        self.n_runs += len(tasks)
+        if self.on_run is not None:
+            self.on_run(self.n_runs)
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> ForwardRunner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

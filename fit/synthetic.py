@@ -1,0 +1,36 @@
+"""Synthetic measured curves from the model itself (tests, benchmark, README).
+
+:func:`synthetic_curve` runs the half-space solver at its default
+(fine) numerics on a triangle drive and samples it like an instrument:
+``n_points`` samples uniform in time, Gaussian force noise of
+``noise`` x max|F|, a baseline offset added to the force and the
+separation axis shifted by an unknown contact offset (the measured h0 is
+``h0_true - h0_offset``, so the fit should return ``data.h0_offset``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fit.data import Curve
+from vecontact.case import Case
+
+__all__ = ["synthetic_curve"]
+
+
+def synthetic_curve(case: Case, speed: float, *, n_points: int = 400, noise: float = 0.01,
+                    force_offset: float = 0.0, h0_offset: float = 0.0, seed: int = 0,
+                    name: str | None = None) -> Curve:
+    """A synthetic approach-retract curve of ``case`` at ``speed`` (m/s)."""
+    from halfspace import solve
+
+    run = case.with_overrides({"drive.speed": speed})
+    result = solve(run)
+    t = np.linspace(result.t[0], result.t[-1], n_points)
+    force = np.interp(t, result.t, result.force)
+    rng = np.random.default_rng(seed)
+    force = force + noise * np.abs(result.force).max() * rng.standard_normal(n_points) + force_offset
+    h0 = run.drive.h0(t) - h0_offset
+    t_turn = run.drive.knots()[0][1]
+    return Curve(file=name or f"synthetic-{speed:g}", t=t, h0=h0, force=force,
+                 segment=(t > t_turn).astype(int))
