@@ -39,7 +39,15 @@ import numpy as np
 
 from vecontact.errors import CaseError
 
-__all__ = ["Curve", "MIN_POINTS", "read_curve", "read_csv_curve", "read_afm_curve"]
+__all__ = [
+    "Curve",
+    "MIN_POINTS",
+    "afm_metadata",
+    "curve_csv",
+    "read_afm_curve",
+    "read_csv_curve",
+    "read_curve",
+]
 
 #: fewer samples than this cannot constrain a force curve
 MIN_POINTS = 20
@@ -265,7 +273,8 @@ def read_afm_curve(path: str | Path, *, spring_constant: float | None = None,
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # afmformats warns about dropped columns; we check below
             datasets = afmformats.load_data(Path(path))
-    except Exception as exc:  # afmformats raises many types for unreadable files
+    except (Exception, afmformats.errors.AFMFileFormatError, afmformats.errors.MissingMetaDataError) as exc:
+        # afmformats raises many types for unreadable files, some derived from BaseException
         raise _bad(path, f"unreadable or unknown format ({type(exc).__name__}: {exc})") from None
     if not datasets:
         raise _bad(path, "unreadable or unknown format (afmformats found no curve in it)")
@@ -310,3 +319,17 @@ def read_curve(path: str | Path, *, spring_constant: float | None = None,
         if "force_N" in head:
             return read_csv_curve(path, spring_constant=spring_constant, speed=speed)
     return read_afm_curve(path, spring_constant=spring_constant, speed=speed)
+
+
+def curve_csv(curve: Curve, *, comment: str = "") -> str:
+    """``curve`` as the CSV of the module docstring (columns t_s, h0_m, force_N, segment)."""
+    last = curve.n_segments - 1
+    names = np.where(curve.segment == 0, "approach", np.where(curve.segment == last, "retract", ""))
+    seg = [n or str(s) for n, s in zip(names, curve.segment, strict=True)]
+    lines = [f"# {line}" for line in comment.splitlines()]
+    if curve.spring_constant is not None:
+        lines.append(f"# spring_constant_N_per_m = {curve.spring_constant!r}")
+    lines.append("t_s,h0_m,force_N,segment")
+    lines += [f"{t:.12g},{h:.12g},{f:.12g},{s}" for t, h, f, s in zip(curve.t, curve.h0, curve.force, seg,
+                                                                      strict=True)]
+    return "\n".join(lines) + "\n"

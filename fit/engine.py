@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from fit.data import Curve
-from fit.forward import Drive, ForwardRunner, drive_for
+from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
 from fit.residual import Bins, bin_curve
 from vecontact.case import Case
@@ -67,6 +67,7 @@ class FitSettings:
     diff_step: float = 0.01  # forward-difference step in the fit variables
     workers: int | None = None  # processes (default min(2, CPUs))
     coarse: bool = True  # coarse-but-converged numerics (fit.forward.FIT_COARSENING)
+    grid_coarsening: float = 2.0  # frozen grid: this times the automatic finest spacing (coarse only)
     per_curve: bool = False  # nuisance parameters per curve instead of shared
     fix: tuple[str, ...] = ()  # nuisance keys held at their start value
     nuisance: tuple[str, ...] = DEFAULT_NUISANCE
@@ -161,15 +162,26 @@ class _Problem:
 
     def __init__(self, case: Case, curves: list[Curve], free: list[Free], settings: FitSettings,
                  runner: ForwardRunner):
-        self.case, self.curves, self.free, self.settings, self.runner = case, curves, free, settings, runner
+        self.curves, self.free, self.settings, self.runner = curves, free, settings, runner
         self.bins = [bin_curve(c, settings.n_bins) for c in curves]
         self.drives: list[Drive] = [drive_for(c, settings.n_knots) for c in curves]
         self.physical = [i for i, f in enumerate(free) if not f.is_nuisance]
+        self.case = case
+        self.grids: list[dict] = [{} for _ in curves]
+        if settings.coarse:  # each curve's automatic grid at the start, coarsened and frozen
+            x0 = np.array([float(f.to_x(f.start)) for f in free])
+            self.grids = [
+                frozen_grid(self.case_at(x0), d, self.nuisance(x0, "data.h0_offset", c),
+                            grid_coarsening=settings.grid_coarsening)
+                for c, d in enumerate(self.drives)
+            ]
+            runner.n_runs += len(curves)
         self._cache: dict[bytes, list[np.ndarray]] = {}
 
     # -- parameters -----------------------------------------------------------
     def case_at(self, x: np.ndarray) -> Case:
-        return case_with(self.case, {self.free[i].key: float(self.free[i].from_x(x[i])) for i in self.physical})
+        values = {self.free[i].key: float(self.free[i].from_x(x[i])) for i in self.physical}
+        return case_with(self.case, values)
 
     def nuisance(self, x: np.ndarray, key: str, c: int) -> float:
         for f, xi in zip(self.free, x, strict=True):
@@ -180,7 +192,11 @@ class _Problem:
     # -- model ------------------------------------------------------------------
     def _tasks(self, x: np.ndarray, curves: list[int]):
         case = self.case_at(x)
-        return [(case, self.drives[c], self.nuisance(x, "data.h0_offset", c), self.curves[c].t) for c in curves]
+        return [
+            (case.with_overrides(self.grids[c]) if self.grids[c] else case, self.drives[c],
+             self.nuisance(x, "data.h0_offset", c), self.curves[c].t)
+            for c in curves
+        ]
 
     def models(self, x: np.ndarray) -> list[np.ndarray]:
         key = np.asarray(x, float).tobytes()
@@ -347,7 +363,8 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     pred = problem.predicted_bins(x, models)
     curve_fits = []
     for c, (curve, b, m, p) in enumerate(zip(curves, problem.bins, models, pred, strict=True)):
-        base = problem.nuisance(x, "data.force_offset", c) + problem.nuisance(x, "data.force_slope", c) * curve.h0
+        slope = problem.nuisance(x, "data.force_slope", c)
+        base = problem.nuisance(x, "data.force_offset", c) + slope * curve.h0
         retract = curve.retract
         measured = -_moving_min((curve.force - base)[retract])
         fitted = -float(m[retract].min())
@@ -359,8 +376,9 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
             rms=float(np.sqrt(np.mean((p - b.force) ** 2))),
         ))
     all_diff = np.concatenate([p - b.force for p, b in zip(pred, problem.bins, strict=True)])
+    fitted = case_with(case, {params[i].key: value[i] for i in problem.physical})
     return FitResult(
-        case=problem.case_at(x), free=params, value=value, sigma=sigma,
+        case=fitted, free=params, value=value, sigma=sigma,
         identified=np.array(identified), correlation=corr,
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
         wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),

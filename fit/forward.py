@@ -14,8 +14,12 @@ points keep their depth): that smooths the measurement noise of h0 out
 of the drive while keeping the speed of every segment.
 
 Numerics: the fit coarsens the case's settings by :data:`FIT_COARSENING`,
-a 10x looser step tolerance and a 2x longer largest drive step (README
-"Fitting measured curves" gives the error this introduces).
+a 10x looser step tolerance and a 2x longer largest drive step, and
+freezes the radial grid for the whole fit (:func:`frozen_grid`: the
+automatic grid of the starting values with ``grid_coarsening`` x its
+finest spacing), so that the residual does not jump when a parameter
+moves the automatic grid, and every run is cheaper. README "Fitting
+measured curves" gives the error this introduces.
 """
 
 from __future__ import annotations
@@ -29,7 +33,15 @@ import numpy as np
 from fit.data import Curve
 from vecontact.case import Case, Numerics
 
-__all__ = ["FIT_COARSENING", "Drive", "ForwardRunner", "drive_for", "fit_numerics", "model_force"]
+__all__ = [
+    "FIT_COARSENING",
+    "Drive",
+    "ForwardRunner",
+    "drive_for",
+    "fit_numerics",
+    "frozen_grid",
+    "model_force",
+]
 
 #: coarse-but-converged settings for the many runs of a fit: factors on the case's values
 FIT_COARSENING = {"step_tol": 10.0, "max_drive_step": 2.0}
@@ -39,7 +51,9 @@ def fit_numerics(numerics: Numerics, *, coarse: bool = True) -> dict[str, float]
     """Overrides that coarsen ``numerics`` for fitting (empty if not ``coarse``)."""
     if not coarse:
         return {}
-    return {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
+    out = {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
+    out["numerics.profile_spacing"] = 1.0  # m: no steps forced onto profile levels (unused here)
+    return out
 
 
 @dataclass(frozen=True)
@@ -68,16 +82,39 @@ def drive_for(curve: Curve, n_knots: int = 12) -> Drive:
     return Drive(t[keep], h[keep])
 
 
+def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> Case:
+    points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
+    return case.with_overrides(
+        {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
+    )
+
+
+def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
+                grid_coarsening: float = 2.0) -> dict[str, float]:
+    """Numerics overrides that fix the radial grid of one calibration run.
+
+    The run uses the automatic grid for ``case`` on this drive; the
+    overrides set ``dr`` = ``grid_coarsening`` x its finest spacing, its
+    extent ``r_max`` and its pressure order, unless the case sets them.
+    """
+    from halfspace import solve
+
+    if case.numerics.dr is not None or case.numerics.grid != "graded":
+        return {}
+    settings = solve(_path_case(case, drive, h0_offset, coarse=True)).settings
+    return {
+        "numerics.dr": grid_coarsening * settings["dr_min_m"],
+        "numerics.r_max": case.numerics.r_max or settings["r_max_m"],
+        "numerics.pressure_order": case.numerics.pressure_order or settings["pressure_order"],
+    }
+
+
 def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
                 *, coarse: bool = True) -> np.ndarray:
     """Model force (N) at the times ``t_eval`` with the drive shifted by ``h0_offset``."""
     from halfspace import solve
 
-    points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
-    run_case = case.with_overrides(
-        {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
-    )
-    result = solve(run_case)
+    result = solve(_path_case(case, drive, h0_offset, coarse=coarse))
     return np.interp(t_eval, result.t, result.force)
 
 

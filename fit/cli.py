@@ -1,0 +1,98 @@
+"""``vecontact fit``: case parameters from measured force curves (INTERFACE.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from vecontact.errors import CaseError
+
+__all__ = ["register"]
+
+
+def _run(args: argparse.Namespace) -> int:
+    from fit.data import read_curve
+    from fit.engine import FitSettings, fit_curves
+    from fit.output import write_fit
+    from fit.params import NUISANCE_KEYS, parse_free
+    from vecontact.case import load_case
+
+    case = load_case(args.case)
+    free = parse_free(args.free, case)
+    fix = tuple(k.strip() for spec in args.fix for k in spec.split(",") if k.strip())
+    for key in fix:
+        if key not in NUISANCE_KEYS:
+            raise CaseError("--fix", f"{key!r} is not a nuisance key; allowed: {', '.join(NUISANCE_KEYS)}")
+    for name, value, lo in (("--starts", args.starts, 1), ("--workers", args.workers, 1),
+                            ("--bins", args.bins, 4), ("--max-nfev", args.max_nfev, 1)):
+        if value is not None and value < lo:
+            raise CaseError(name, f"must be an integer >= {lo}; got {value}")
+    for name, value in (("--spring-constant", args.spring_constant), ("--speed", args.speed)):
+        if value is not None and not value > 0:
+            raise CaseError(name, f"must be > 0; got {value}")
+    curves = [read_curve(p, spring_constant=args.spring_constant, speed=args.speed) for p in args.data]
+    settings = FitSettings(
+        n_bins=args.bins, n_starts=args.starts, workers=args.workers, max_nfev=args.max_nfev,
+        coarse=not args.full_numerics, per_curve=args.per_curve, fix=fix,
+    )
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="fit: forward runs", unit="run", file=sys.stderr, delay=1.0, leave=False)
+
+    def progress(n: int) -> None:
+        if bar is not None:
+            bar.update(n - bar.n)
+
+    try:
+        result = fit_curves(case, curves, free, settings, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    header = (f"fitted by vecontact fit from {args.case} and {len(curves)} curve(s):\n"
+              + "\n".join(f"  {c.file}" for c in curves)
+              + "\nthe [drive] is the case file's; the fit used each curve's measured trajectory")
+    out = write_fit(result, args.out, settings={**settings.__dict__, "data": args.data},
+                    header=header, plots=not args.no_plots)
+    if not args.quiet:
+        for key, p in result.parameters().items():
+            flag = "" if p["identified"] else "   NOT IDENTIFIED"
+            print(f"  {key:24s} {p['value']:.5g} +- {p['sigma']:.2g}{flag}")
+        print(f"  residual rms        {result.residual_rms:.4g} N over {len(curves)} curve(s)")
+        print(f"  forward runs        {result.n_forward_runs} in {result.wall_time:.1f} s")
+        for w in result.warnings:
+            print(f"  warning: {w}")
+        print(f"  output              {out}/")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "fit",
+        help="fit case parameters to measured force curves",
+        description="Fit material and surface-force parameters of a case to measured "
+        "approach-retract curves (CSV t_s,h0_m|base_m,force_N,segment or AFM files read by "
+        "afmformats), jointly over all curves, with the half-space solver driven by each "
+        "curve's measured trajectory.",
+    )
+    p.add_argument("case", help="case file (TOML): fixed parameters and starting values")
+    p.add_argument("data", nargs="+", help="measured curves (CSV or AFM instrument files)")
+    p.add_argument("--free", action="append", default=[], metavar="KEY[=LO:HI],...",
+                   help="free case keys (default: the material and forces.hamaker); "
+                   "data.force_offset and data.h0_offset are always free unless --fix")
+    p.add_argument("--fix", action="append", default=[], metavar="KEY,...",
+                   help="hold nuisance keys (data.force_offset, data.h0_offset) at their estimate")
+    p.add_argument("--out", default="vecontact-out", help="output folder (default: %(default)s)")
+    p.add_argument("--starts", type=int, default=3, help="starting points (default: %(default)s)")
+    p.add_argument("--workers", type=int, help="forward-run processes (default: min(2, CPUs))")
+    p.add_argument("--bins", type=int, default=40, help="resampled points per segment (default: 40)")
+    p.add_argument("--max-nfev", type=int, default=30, help="residual evaluations of the final fit")
+    p.add_argument("--spring-constant", type=float, help="N/m, for files that do not give it")
+    p.add_argument("--speed", type=float, help="drive speed, m/s, for files without time or speed")
+    p.add_argument("--per-curve", action="store_true", help="one baseline and contact offset per curve")
+    p.add_argument("--full-numerics", action="store_true",
+                   help="run the solver at the case's numerics (default: coarse-but-converged)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    p.add_argument("--no-plots", action="store_true", help="skip the overlay PNGs")
+    p.set_defaults(func=_run)
