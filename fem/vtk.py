@@ -165,7 +165,7 @@ class VtkSeries:
         if self.png:
             views = {}
             for name, (found, what) in pictures.items():
-                if found is None:
+                if found is None:  # only the pull-off can be missing: no step on retract
                     log.warning("no %s picture: the drive has no retract branch", what)
                     continue
                 _, system, state, index = found
@@ -175,7 +175,11 @@ class VtkSeries:
             # one radius for both, so the two pictures can be compared by eye
             extent = max((view_extent(v) for v, _ in views.values()), default=None)
             for name, (view, what) in views.items():
-                plot_contact(view, self.stage / name, what=what, extent=extent)
+                try:
+                    plot_contact(view, self.stage / name, what=what, extent=extent)
+                except Exception as exc:  # a picture is a convenience: keep the series
+                    log.warning("%s not drawn (%s: %s)", name, type(exc).__name__, exc)
+                    continue
                 self.pictures[name] = view
         self.entries.sort()
         lines = ['<?xml version="1.0"?>',
