@@ -11,7 +11,7 @@ __all__ = ["register"]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from fit.data import read_curve
+    from fit.data import crop, read_curve
     from fit.engine import FitSettings, fit_curves
     from fit.output import write_fit
     from fit.params import NUISANCE_KEYS, parse_free
@@ -31,6 +31,8 @@ def _run(args: argparse.Namespace) -> int:
         if value is not None and not value > 0:
             raise CaseError(name, f"must be > 0; got {value}")
     curves = [read_curve(p, spring_constant=args.spring_constant, speed=args.speed) for p in args.data]
+    if args.window is not None:
+        curves = [crop(c, args.window) for c in curves]
     settings = FitSettings(
         n_bins=args.bins, n_starts=args.starts, workers=args.workers, max_nfev=args.max_nfev,
         coarse=not args.full_numerics, per_curve=args.per_curve, fix=fix,
@@ -53,8 +55,8 @@ def _run(args: argparse.Namespace) -> int:
     header = (f"fitted by vecontact fit from {args.case} and {len(curves)} curve(s):\n"
               + "\n".join(f"  {c.file}" for c in curves)
               + "\nthe [drive] is the case file's; the fit used each curve's measured trajectory")
-    out = write_fit(result, args.out, settings={**settings.__dict__, "data": args.data},
-                    header=header, plots=not args.no_plots)
+    record = {**settings.__dict__, "data": args.data, "window_m": args.window}
+    out = write_fit(result, args.out, settings=record, header=header, plots=not args.no_plots)
     if not args.quiet:
         for key, p in result.parameters().items():
             flag = "" if p["identified"] else "   NOT IDENTIFIED"
@@ -90,6 +92,8 @@ def register(subparsers) -> None:
     p.add_argument("--max-nfev", type=int, default=30, help="residual evaluations of the final fit")
     p.add_argument("--spring-constant", type=float, help="N/m, for files that do not give it")
     p.add_argument("--speed", type=float, help="drive speed, m/s, for files without time or speed")
+    p.add_argument("--window", type=float, metavar="M",
+                   help="fit only the samples within M (m) of each curve's deepest h0 (default: all)")
     p.add_argument("--per-curve", action="store_true", help="one baseline and contact offset per curve")
     p.add_argument("--full-numerics", action="store_true",
                    help="run the solver at the case's numerics (default: coarse-but-converged)")

@@ -43,6 +43,7 @@ __all__ = [
     "Curve",
     "MIN_POINTS",
     "afm_metadata",
+    "crop",
     "curve_csv",
     "read_afm_curve",
     "read_csv_curve",
@@ -333,3 +334,23 @@ def curve_csv(curve: Curve, *, comment: str = "") -> str:
     lines += [f"{t:.12g},{h:.12g},{f:.12g},{s}" for t, h, f, s in zip(curve.t, curve.h0, curve.force, seg,
                                                                       strict=True)]
     return "\n".join(lines) + "\n"
+
+
+def crop(curve: Curve, depth: float) -> Curve:
+    """The part of ``curve`` within ``depth`` (m) of its deepest h0.
+
+    The far field carries the baseline only, and costs drive travel in
+    every forward run: a window of a few contact depths keeps the fit
+    cheap. The samples from the first to the last one inside the window
+    are kept (one contiguous stretch, its time origin unchanged).
+    """
+    if not (np.isfinite(depth) and depth > 0):
+        raise CaseError("--window", f"must be a distance > 0 m; got {depth!r}")
+    inside = np.flatnonzero(curve.h0 <= curve.h0.min() + depth)
+    keep = slice(int(inside[0]), int(inside[-1]) + 1)
+    segment = np.unique(curve.segment[keep], return_inverse=True)[1]
+    if inside[-1] + 1 - inside[0] < MIN_POINTS:
+        raise _bad(curve.file, f"too few points within --window {depth:g} m of the deepest point "
+                   f"({inside[-1] + 1 - inside[0]}; need at least {MIN_POINTS})")
+    return Curve(file=curve.file, t=curve.t[keep], h0=curve.h0[keep], force=curve.force[keep],
+                 segment=segment, spring_constant=curve.spring_constant, converted=curve.converted)

@@ -43,7 +43,7 @@ from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
 from fit.residual import Bins, bin_curve
 from vecontact.case import Case
-from vecontact.errors import CaseError
+from vecontact.errors import CaseError, SolverError
 
 __all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves"]
 
@@ -177,6 +177,7 @@ class _Problem:
             ]
             runner.n_runs += len(curves)
         self._cache: dict[bytes, list[np.ndarray]] = {}
+        self.failures: list[str] = []
 
     # -- parameters -----------------------------------------------------------
     def case_at(self, x: np.ndarray) -> Case:
@@ -199,11 +200,17 @@ class _Problem:
         ]
 
     def models(self, x: np.ndarray) -> list[np.ndarray]:
+        """Model forces of every curve at ``x`` (NaN where the solver failed)."""
         key = np.asarray(x, float).tobytes()
         if key not in self._cache:
             if len(self._cache) > 8:
                 self._cache.clear()
-            self._cache[key] = self.runner.run(self._tasks(x, list(range(len(self.curves)))))
+            out = self.runner.run(self._tasks(x, list(range(len(self.curves)))))
+            self.failures = [m for m in out if isinstance(m, str)]
+            for m in self.failures:
+                log.info("forward run failed (trial point rejected): %s", m)
+            self._cache[key] = [np.full(len(c), np.nan) if isinstance(m, str) else m
+                                for c, m in zip(self.curves, out, strict=True)]
         return self._cache[key]
 
     def predicted_bins(self, x: np.ndarray, models: list[np.ndarray]) -> list[np.ndarray]:
@@ -238,7 +245,22 @@ class _Problem:
             batch += self._tasks(xp, cs)
             where += [(j, c, step, xp) for c in cs]
         base = self.models(x)
-        for (j, c, step, xp), m in zip(where, self.runner.run(batch) if batch else [], strict=True):
+        out = self.runner.run(batch) if batch else []
+        failed = [i for i, m in enumerate(out) if isinstance(m, str)]
+        if failed:  # a failed perturbed run: difference to the other side instead
+            retry = []
+            for i in failed:
+                j, c, step, xp = where[i]
+                xp = xp.copy()
+                xp[j] -= 2 * step
+                where[i] = (j, c, -step, xp)
+                retry += self._tasks(xp, [c])
+            for i, m in zip(failed, self.runner.run(retry), strict=True):
+                out[i] = m
+        for (j, c, step, xp), m in zip(where, out, strict=True):
+            if isinstance(m, str):
+                log.warning("no derivative of %s on curve %d: %s", self.free[j].key, c, m)
+                continue
             b = self.bins[c]
             off = self.nuisance(xp, "data.force_offset", c)
             slope = self.nuisance(xp, "data.force_slope", c)
@@ -324,9 +346,15 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         opts = dict(jac=problem.jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
                     ftol=1e-6, xtol=1e-4, gtol=1e-8)
         starts = _starts(params, settings.n_starts)
+        if not np.all(np.isfinite(problem.residual(starts[0]))):
+            raise SolverError("the forward model fails at the starting values of the case: "
+                              + "; ".join(problem.failures))
         tried = []
         if len(starts) > 1:
             for i, x in enumerate(starts):
+                if not np.all(np.isfinite(problem.residual(x))):
+                    tried.append({"start": i, "cost": math.inf, "x": x})
+                    continue
                 r = least_squares(problem.residual, x, max_nfev=settings.probe_nfev, **opts)
                 tried.append({"start": i, "cost": float(r.cost), "x": r.x})
                 log.info("start %d: cost %.4g", i, r.cost)

@@ -32,6 +32,7 @@ import numpy as np
 
 from fit.data import Curve
 from vecontact.case import Case, Numerics
+from vecontact.errors import SolverError
 
 __all__ = [
     "FIT_COARSENING",
@@ -119,8 +120,13 @@ def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
 
 
 def _task(args):
+    """One run; a solver failure is returned as its message (the fit treats it as a
+    rejected trial point), not raised, so one bad parameter set does not end the fit."""
     case, drive, offset, t_eval, coarse = args
-    return model_force(case, drive, offset, t_eval, coarse=coarse)
+    try:
+        return model_force(case, drive, offset, t_eval, coarse=coarse)
+    except SolverError as exc:
+        return str(exc)
 
 
 class ForwardRunner:
@@ -139,8 +145,8 @@ class ForwardRunner:
         self.on_run = None  # callback after each batch: called with the number of runs done
         self._pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
 
-    def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray]:
-        """Model forces for each ``(case, drive, h0_offset, t_eval)``."""
+    def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray | str]:
+        """Model forces for each ``(case, drive, h0_offset, t_eval)`` (a str: the solver failed)."""
         tasks = [(*t, self.coarse) for t in tasks]
         if self._pool is None or len(tasks) == 1:
             out = [_task(t) for t in tasks]

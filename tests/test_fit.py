@@ -96,9 +96,12 @@ def test_two_creep_terms_round_trip():
 
 @pytest.mark.slow
 def test_single_slow_curve_does_not_identify_tau():
-    # speed x tau = 0.01 nm, far below the edge-zone width (~1.5 nm): the body stays relaxed
+    # speed x tau = 0.1 pm, far below the edge-zone width (~1.5 nm): the body stays relaxed.
+    # (At 10 nm/s, speed x tau = 0.01 nm, the fit still found tau to 9 %: the contact edge
+    # runs much faster than the drive near the jumps, and the pull-off keeps some rate
+    # dependence; at 1 nm/s tau was at 35 % and E_0 at 73 %.)
     truth_case = default_case().with_overrides(SMALL)
-    curves = _curves(truth_case, (1e-8,))
+    curves = _curves(truth_case, (1e-10,))
     result = fit_curves(truth_case.with_overrides({"material.tau": 3e-4}), curves, settings=SETTINGS)
     params = result.parameters()
     for key in ("material.tau", "material.E_0"):
