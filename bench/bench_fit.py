@@ -19,6 +19,8 @@ import argparse
 import os
 import time
 
+import numpy as np
+
 from fit.engine import FitSettings, fit_curves
 from fit.synthetic import synthetic_curve
 from vecontact.case import default_case
@@ -26,6 +28,25 @@ from vecontact.case import default_case
 TRUTH = {"material.E_inf": 1e9, "material.E_0": 1e10, "material.tau": 1e-3, "forces.hamaker": 1e-19,
          "data.force_offset": 3e-8, "data.h0_offset": 1.3e-9}
 START = {"material.E_inf": 2.5e9, "material.E_0": 4e9, "material.tau": 3e-4, "forces.hamaker": 4e-20}
+
+
+def _forward_cost(case, curve) -> None:
+    """One forward run (1 um/s curve, true parameters): default vs fitting numerics."""
+    from fit.forward import drive_for, frozen_grid, model_force
+    from fit.residual import bin_curve
+
+    drive, bins = drive_for(curve), bin_curve(curve)
+    grid = frozen_grid(case, drive, 1.3e-9)
+    out = {}
+    for label, c, coarse in (("default", case, False), ("fit", case.with_overrides(grid), True)):
+        wall = time.perf_counter()
+        force = model_force(c, drive, 1.3e-9, curve.t, coarse=coarse)
+        out[label] = (time.perf_counter() - wall, bins.mean(force))
+    diff = out["fit"][1] - out["default"][1]
+    scale = np.abs(out["default"][1]).max()
+    print(f"forward run: default numerics {out['default'][0]:.2f} s, fitting numerics {out['fit'][0]:.2f} s "
+          f"(grid {grid}); binned force difference rms {np.sqrt(np.mean(diff**2)) / scale:.2e}, "
+          f"max {np.abs(diff).max() / scale:.2e} of max |F| (the data noise is 1e-2 per sample)")
 
 
 def main() -> None:
@@ -39,6 +60,7 @@ def main() -> None:
                         h0_offset=TRUTH["data.h0_offset"], seed=i, name=f"case3-{v * 1e6:g}um/s")
         for i, v in enumerate((0.5e-6, 1e-6, 2e-6))
     ]
+    _forward_cost(truth, curves[1])
     start = truth.with_overrides(START)
     variants = [("coarse (default)", True)] + ([("full numerics", False)] if args.full else [])
     for label, coarse in variants:

@@ -127,9 +127,17 @@ def _baseline_start(curve: Curve) -> float:
 
 
 def _contact_start(curve: Curve) -> float:
-    """h0 offset that puts the approach force minimum (the snap in) at h0 = 0."""
+    """h0 offset that puts the onset of repulsion on approach at h0 = 0.
+
+    The onset is the first approach sample 10 % of the force range above
+    the baseline: robust against noise (unlike the force minimum, which
+    noise can put anywhere on a curve without adhesion).
+    """
     appr = curve.segment == 0
-    return -float(curve.h0[appr][np.argmin(curve.force[appr])])
+    f, h = curve.force[appr], curve.h0[appr]
+    base = _baseline_start(curve)
+    above = np.flatnonzero(f > base + 0.1 * (f.max() - base))
+    return -float(h[above[0]] if above.size else h[np.argmin(f)])
 
 
 def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> list[Free]:

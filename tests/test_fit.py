@@ -3,8 +3,8 @@
 The synthetic curves come from the solver at its default (fine) numerics;
 the fit runs at its coarse-but-converged numerics, so the round trips
 also measure the bias of the fitting numerics. To keep the suite short
-the curves are short (6 nm -> -4 nm -> 6 nm), the sphere small
-(R = 2 um: fewer grid nodes), and one start is used; the benchmark
+the curves are short (5 nm -> -3 nm -> 5 nm), the sphere small
+(R = 1 um: fewer grid nodes), and one start is used; the benchmark
 (bench/bench_fit.py) runs the full-size case 3 problem with 3 starts.
 
 Tolerances: the issue's, 5 % and 3 sigma for every parameter, with 1 %
@@ -15,16 +15,21 @@ beyond 3 happens for 0.3 % of honest fits).
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from fit.data import curve_csv
 from fit.engine import FitSettings, fit_curves
+from fit.output import case_toml
 from fit.synthetic import synthetic_curve
-from vecontact.case import default_case
+from vecontact.case import default_case, load_case
+from vecontact.cli import main
 
-SMALL = {"geometry.radius": 2e-6, "drive.start": 6e-9, "drive.turn": -4e-9}
+SMALL = {"geometry.radius": 1e-6, "drive.start": 5e-9, "drive.turn": -3e-9}
 SPEEDS = (0.5e-6, 1e-6, 2e-6)  # speed x tau = 0.5-2 nm, the edge-zone width ~1.5 nm
-FORCE_OFFSET = 2e-8  # N (max |F| ~ 0.3 uN here)
+FORCE_OFFSET = 1e-8  # N (max |F| ~ 0.1 uN here)
 H0_OFFSET = 0.8e-9  # m
 SETTINGS = FitSettings(n_starts=1, n_bins=30, workers=2)
 
@@ -67,13 +72,35 @@ def test_sls_three_speeds_round_trip():
 
 
 @pytest.mark.slow
-def test_elastic_round_trip():
+def test_elastic_round_trip_through_the_command_line(tmp_path):
+    """CSV files -> ``vecontact fit`` -> fit.json and a fitted_case.toml that ``vecontact run`` runs."""
     truth_case = default_case().with_overrides({**SMALL, "material.E": 1e9})
     curves = _curves(truth_case, SPEEDS[1:2])
-    start = truth_case.with_overrides({"material.E": 2.5e9, "forces.hamaker": 3e-20})
-    result = fit_curves(start, curves, settings=SETTINGS)
-    _check_recovery(result, {"material.E": 1e9, "forces.hamaker": 1e-19,
-                             "data.force_offset": FORCE_OFFSET, "data.h0_offset": H0_OFFSET})
+    data = tmp_path / "curve.csv"
+    data.write_text(curve_csv(curves[0], comment="synthetic elastic curve"))
+    start = tmp_path / "start.toml"
+    start.write_text(case_toml(truth_case.with_overrides({"material.E": 2.5e9, "forces.hamaker": 3e-20})
+                               .to_dict()))
+    out = tmp_path / "out"
+    assert main(["fit", str(start), str(data), "--out", str(out), "--starts", "1", "--bins", "30",
+                 "--quiet"]) == 0
+    fit = json.loads((out / "fit.json").read_text())
+    for key in ("parameters", "correlation", "residual_rms_N", "n_forward_runs", "wall_time_s", "curves"):
+        assert key in fit
+    assert [c["file"] for c in fit["curves"]] == [str(data)]
+    assert set(fit["curves"][0]) >= {"file", "n_points", "spring_constant_N_per_m", "pull_off_measured_N",
+                                     "pull_off_fitted_N", "rms_N"}
+    truth = {"material.E": 1e9, "forces.hamaker": 1e-19, "data.force_offset": FORCE_OFFSET,
+             "data.h0_offset": H0_OFFSET}
+    for key, p in fit["parameters"].items():
+        assert p["identified"], (key, p)
+        assert abs(p["value"] / truth[key] - 1) < 0.05, (key, p)
+        assert abs(p["value"] - truth[key]) < 3 * p["sigma"], (key, p)
+    assert len(list(out.glob("fit_0_*.png"))) == 1
+    fitted = load_case(out / "fitted_case.toml")
+    assert fitted.material.E_0 == pytest.approx(fit["parameters"]["material.E"]["value"], rel=1e-12)
+    assert main(["run", str(out / "fitted_case.toml"), "--out", str(tmp_path / "run"), "--quiet",
+                 "--no-plots"]) == 0
 
 
 @pytest.mark.slow
