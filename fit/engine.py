@@ -112,6 +112,7 @@ class FitResult:
     cost: float
     starts: list[dict] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    optimizer: dict = field(default_factory=dict)  # of the final run: nfev, njev, status, message
 
     def parameters(self) -> dict[str, dict]:
         return {
@@ -351,8 +352,10 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         problem = _Problem(case, curves, params, settings, runner)
         lo = np.array([f.x_bounds[0] for f in params])
         hi = np.array([f.x_bounds[1] for f in params])
+        # stop when the cost changes by < 1e-4 relative or x by < 1e-3: one sigma changes the
+        # cost by 0.5 out of ~m/2 (m residuals), so both are far below what the data resolve
         opts = dict(jac=problem.jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
-                    ftol=1e-6, xtol=1e-4, gtol=1e-8)
+                    ftol=1e-4, xtol=1e-3, gtol=1e-8)
         starts = _starts(params, settings.n_starts)
         if not np.all(np.isfinite(problem.residual(starts[0]))):
             raise SolverError("the forward model fails at the starting values of the case: "
@@ -419,4 +422,6 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
         wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),
         starts=[{"start": d["start"], "cost": d["cost"]} for d in tried], warnings=warnings,
+        optimizer={"nfev": int(res.nfev), "njev": int(res.njev or 0), "status": int(res.status),
+                   "message": str(res.message)},
     )

@@ -35,6 +35,7 @@ def fit_dict(result: FitResult, settings: dict | None = None) -> dict:
         "warnings": result.warnings,
         "cost": result.cost,
         "starts": result.starts,
+        "optimizer": result.optimizer,
         "settings": settings or {},
         "fitted_case": _jsonable(result.case.to_dict(), inf="inf"),
     })
