@@ -52,9 +52,7 @@ def fit_numerics(numerics: Numerics, *, coarse: bool = True) -> dict[str, float]
     """Overrides that coarsen ``numerics`` for fitting (empty if not ``coarse``)."""
     if not coarse:
         return {}
-    out = {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
-    out["numerics.profile_spacing"] = 1.0  # m: no steps forced onto profile levels (unused here)
-    return out
+    return {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
 
 
 @dataclass(frozen=True)
@@ -85,9 +83,12 @@ def drive_for(curve: Curve, n_knots: int = 12) -> Drive:
 
 def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> Case:
     points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
-    return case.with_overrides(
-        {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
-    )
+    overrides = {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
+    if coarse:
+        # profiles are not used: space their levels by half the travel, so that few steps are
+        # forced onto them (the solver needs at least one level on the path)
+        overrides["numerics.profile_spacing"] = float(np.ptp(drive.h0)) / 2
+    return case.with_overrides(overrides)
 
 
 def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
