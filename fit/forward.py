@@ -32,6 +32,7 @@ import numpy as np
 
 from fit.data import Curve
 from vecontact.case import Case, Numerics
+from vecontact.errors import SolverError
 
 __all__ = [
     "FIT_COARSENING",
@@ -51,9 +52,7 @@ def fit_numerics(numerics: Numerics, *, coarse: bool = True) -> dict[str, float]
     """Overrides that coarsen ``numerics`` for fitting (empty if not ``coarse``)."""
     if not coarse:
         return {}
-    out = {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
-    out["numerics.profile_spacing"] = 1.0  # m: no steps forced onto profile levels (unused here)
-    return out
+    return {f"numerics.{k}": f * getattr(numerics, k) for k, f in FIT_COARSENING.items()}
 
 
 @dataclass(frozen=True)
@@ -84,9 +83,12 @@ def drive_for(curve: Curve, n_knots: int = 12) -> Drive:
 
 def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> Case:
     points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
-    return case.with_overrides(
-        {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
-    )
+    overrides = {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
+    if coarse:
+        # profiles are not used: space their levels by half the travel, so that few steps are
+        # forced onto them (the solver needs at least one level on the path)
+        overrides["numerics.profile_spacing"] = float(np.ptp(drive.h0)) / 2
+    return case.with_overrides(overrides)
 
 
 def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
@@ -119,8 +121,13 @@ def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
 
 
 def _task(args):
+    """One run; a solver failure is returned as its message (the fit treats it as a
+    rejected trial point), not raised, so one bad parameter set does not end the fit."""
     case, drive, offset, t_eval, coarse = args
-    return model_force(case, drive, offset, t_eval, coarse=coarse)
+    try:
+        return model_force(case, drive, offset, t_eval, coarse=coarse)
+    except SolverError as exc:
+        return str(exc)
 
 
 class ForwardRunner:
@@ -139,8 +146,8 @@ class ForwardRunner:
         self.on_run = None  # callback after each batch: called with the number of runs done
         self._pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
 
-    def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray]:
-        """Model forces for each ``(case, drive, h0_offset, t_eval)``."""
+    def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray | str]:
+        """Model forces for each ``(case, drive, h0_offset, t_eval)`` (a str: the solver failed)."""
         tasks = [(*t, self.coarse) for t in tasks]
         if self._pool is None or len(tasks) == 1:
             out = [_task(t) for t in tasks]
