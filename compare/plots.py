@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from vecontact.drive import APPROACH, RETRACT
+from vecontact.plots import new_figure
 from vecontact.result import Result
 
 __all__ = ["plot_overlay"]
@@ -15,12 +16,7 @@ NN = 1e9
 
 def plot_overlay(results: dict[str, Result], path: str | Path) -> Path:
     """Force, central deformation and contact radius vs h0, one line per run."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.0), dpi=100)
+    fig, axes = new_figure(figsize=(13, 4.0), dpi=100, nrows=1, ncols=3)
     panels = (("force", NN, "force F (nN)"), ("u0", NM, "central deformation u(0) (nm)"),
               ("contact_radius", NM, "contact radius (nm)"))
     for ax, (attr, scale, label) in zip(axes, panels, strict=True):
@@ -38,5 +34,4 @@ def plot_overlay(results: dict[str, Result], path: str | Path) -> Path:
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return Path(path)

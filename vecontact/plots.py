@@ -14,17 +14,24 @@ import numpy as np
 from vecontact.drive import APPROACH, RETRACT
 from vecontact.result import Result
 
-__all__ = ["plot_result", "profile_view_radius"]
+__all__ = ["new_figure", "plot_result", "profile_view_radius"]
 
 NM = 1e9
 NN = 1e9
 
 
-def _figure():
+def new_figure(figsize: tuple[float, float] = (6, 4.2), dpi: float = 110, **subplots):
+    """A bare :class:`~matplotlib.figure.Figure` and its axes, ``fig.subplots(**subplots)``.
+
+    The figure is not registered with pyplot and no backend is selected:
+    ``fig.savefig(path)`` picks the canvas for the file type itself (Agg
+    for PNG), and the figure is freed when the last reference goes, so
+    there is nothing to close. Every plot of the package is drawn on one.
+    """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(6, 4.2), dpi=110)
-    return fig, fig.subplots()
+    fig = Figure(figsize=figsize, dpi=dpi)
+    return fig, fig.subplots(**subplots)
 
 
 def profile_view_radius(r: np.ndarray, gap: np.ndarray, gap_limit: float) -> float:
@@ -58,7 +65,7 @@ def plot_result(result: Result, out_dir: str | Path) -> list[Path]:
     )
     title = f"{result.solver} / {result.method}"
     for name, attr, scale, label in panels:
-        fig, ax = _figure()
+        fig, ax = new_figure()
         for branch, style in ((APPROACH, "-"), (RETRACT, "--")):
             m = result.on_branch(branch)
             if m.any():
@@ -76,7 +83,7 @@ def plot_result(result: Result, out_dir: str | Path) -> list[Path]:
         written.append(out / name)
     prof = result.profiles
     if prof is not None and len(prof):
-        fig, ax = _figure()
+        fig, ax = new_figure()
         colors = colormaps["viridis"](np.linspace(0, 1, len(prof)))
         for k in range(len(prof)):
             style = "-" if prof.branch[k] == APPROACH else "--"

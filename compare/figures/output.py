@@ -14,6 +14,7 @@ import numpy as np
 
 from compare.figures.model import FigureData
 from vecontact.io import write_atomic_text
+from vecontact.plots import new_figure
 
 __all__ = ["figure_csv", "plot_figure", "write_figure"]
 
@@ -47,20 +48,12 @@ def figure_csv(fig: FigureData) -> str:
     return buf.getvalue()
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_figure(fig: FigureData, path: str | Path) -> Path:
     """Draw ``fig`` in published units (nm, nN, um/s)."""
-    plt = _pyplot()
+    from matplotlib import colormaps
+
     n = len(fig.panels)
-    f, axes = plt.subplots(1, n, figsize=(6.2 * n, 4.4), dpi=110, squeeze=False)
+    f, axes = new_figure(figsize=(6.2 * n, 4.4), dpi=110, nrows=1, ncols=n, squeeze=False)
     axes = axes[0]
     seen: set[tuple[int, str]] = set()
     hues = {a: i for i, a in enumerate(dict.fromkeys(s.params.get("hamaker_J") for s in fig.series))}
@@ -84,7 +77,7 @@ def plot_figure(fig: FigureData, path: str | Path) -> Path:
             label = None if (s.panel, group) in seen else f"{group} (h0 every 2 nm)"
             seen.add((s.panel, group))
             if s.kind == "viscoelastic":
-                style["color"] = plt.cm.viridis(0.5 + s.params["h0_m"] / 2.2e-8)
+                style["color"] = colormaps["viridis"](0.5 + s.params["h0_m"] / 2.2e-8)
         ax.plot(x, y, label=label, **style)
     for i, ax in enumerate(axes):
         ax.set_xlabel(fig.xlabel)
@@ -107,7 +100,6 @@ def plot_figure(fig: FigureData, path: str | Path) -> Path:
             ax.legend(fontsize=6 if len(handles) > 8 else 7, ncol=2 if len(handles) > 8 else 1)
     f.tight_layout()
     f.savefig(path)
-    plt.close(f)
     return Path(path)
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from compare.studies.common import Study
 from vecontact.io import write_atomic_text
+from vecontact.plots import new_figure
 
 __all__ = ["plot_study", "study_csv", "write_study"]
 
@@ -64,19 +65,9 @@ def write_study(study: Study, out_dir: str | Path, *, plots: bool = True) -> lis
     return written
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_study(study: Study, path: str | Path) -> Path:
     """One PNG per study (errors in percent)."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=110)
+    fig, ax = new_figure(figsize=(6.4, 4.4), dpi=110)
     if study.name == "convergence":
         _plot_convergence(ax, study)
     elif study.name == "finite_size":
@@ -89,7 +80,6 @@ def plot_study(study: Study, path: str | Path) -> Path:
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return Path(path)
 
 
