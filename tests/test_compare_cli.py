@@ -35,8 +35,11 @@ def test_compare_rejects_an_unknown_study_and_a_bad_case_value(tmp_path):
 
 
 def test_compare_with_nothing_to_run_still_writes_the_report(tmp_path):
+    # nothing was asked for, so no solver was needed and no run failed: that is success
+    # (status 1 means "a needed solver is unavailable or a run failed", compare/cli.py;
+    # the FEM is a hard dependency, so it is not missing either)
     proc = vecontact("compare", "--study", "none", "--no-case", "--out", tmp_path / "c", cwd=tmp_path)
-    assert proc.returncode in (0, 1), proc.stderr  # 1 only when the FEM is unavailable
-    assert "no verdicts" in proc.stdout
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "no verdicts" in proc.stdout and "not available" not in proc.stdout
     assert "Verdict thresholds" in (tmp_path / "c" / "report.md").read_text()
     assert (tmp_path / "c" / "report.html").read_text().startswith("<!DOCTYPE html>")
