@@ -129,8 +129,14 @@ def test_compare_writes_report_tables_and_plots(tmp_path):
     assert page.count("data:image/png;base64,") >= 5 and "src='finite_size.png'" not in page
     assert "Verdict thresholds" in md and "pull-off force" in md
     assert run.comparison is not None and run.fem_missing is None
+    # the stand-in half-space force is the exact one times 1 + 8 (a_max/R_s)^1.5: on the default
+    # case (a_max = sqrt(12) 10 nm, R_s = 10 um) the pull-off is 0.16 % above the FEM, inside 1 %
+    case = default_case()
+    err = PREFACTOR * (_a_max(_fem(case)) / case.radius) ** EXPONENT
+    assert 0.001 < err < PULL_OFF_TOL / 2
+    assert run.comparison["pull_off"].value == pytest.approx(err, rel=1e-6)
     case_pull = next(v for v in run.verdicts if v.scope == "case" and v.label == "pull-off force")
-    assert case_pull.outcome in ("agrees", "differs")
+    assert case_pull.outcome == "agrees" and "above the FEM" in case_pull.sentence
     assert (tmp_path / "verdicts.csv").read_text().count("\n") == len(run.verdicts) + 1
 
 
