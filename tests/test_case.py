@@ -471,7 +471,8 @@ def test_round_trip_through_json_and_toml_text(case):
 def test_fingerprint_is_stable_and_sensitive():
     a, b = default_case(), load_case(None)
     assert a.fingerprint() == b.fingerprint()
-    assert len(a.fingerprint()) == 16 and int(a.fingerprint(), 16) >= 0
+    fp = a.fingerprint()
+    assert len(fp) == 16 and set(fp) <= set("0123456789abcdef"), fp  # 16 lowercase hex digits
     assert Case.from_dict(a.to_dict()).fingerprint() == a.fingerprint()
     changed = {
         a.with_overrides({"drive.speed": 2e-6}).fingerprint(),
