@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -54,8 +55,35 @@ def test_vtk_series_reads_back(fem_run):
         assert m.point_data["gap"][pole] == pytest.approx(traj[t_key], rel=1e-9)
 
 
+def _short_case():
+    """The case that SHORT asks for: the default case with its ``--set`` overrides."""
+    from vecontact.case import default_case
+
+    sets = [SHORT[i + 1] for i, arg in enumerate(SHORT) if arg == "--set"]
+    return default_case().with_overrides({k: float(v) for k, v in (s.split("=") for s in sets)})
+
+
 def test_outputs_written(fem_run):
-    assert (fem_run / "out" / "summary.json").exists()
+    from vecontact.case import Case
+
+    summary = json.loads((fem_run / "out" / "summary.json").read_text())
+    with open(fem_run / "out" / "trajectory.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    t, h0, force = (np.array([float(r[k]) for r in rows]) for k in ("t_s", "h0_m", "force_N"))
+    retract = np.array([r["branch"] == "retract" for r in rows])
+    case = _short_case()
+    # the summary describes this run: its case, its length, its path
+    assert summary["solver"] == "fem"
+    assert Case.from_dict(summary["case"]).fingerprint() == case.fingerprint()
+    assert summary["n_steps"] == len(rows)
+    assert t[0] == 0 and t[-1] == pytest.approx(case.drive.duration, rel=1e-12)
+    assert h0[0] == h0[-1] == pytest.approx(4e-9, rel=1e-12) and h0.min() == pytest.approx(1.5e-9)
+    # ... and its numbers are those of the trajectory (12 significant digits in the CSV)
+    assert 0 < retract.sum() < len(rows) and not retract[0] and retract[-1]
+    assert summary["pull_off_force_N"] == pytest.approx(-force[retract].min(), rel=1e-10)
+    assert summary["min_force_N"] == pytest.approx(force.min(), rel=1e-10)
+    assert summary["max_force_N"] == pytest.approx(force.max(), rel=1e-10)
+    assert summary["dissipated_energy_J"] == pytest.approx(-np.trapezoid(force, h0), rel=1e-8)
     assert not list((fem_run / "vtk").glob(".staging-*"))
 
 
