@@ -58,13 +58,15 @@ def _compare(args: argparse.Namespace) -> int:
         print(format_verdicts(run.verdicts))
         for note in run.notes:
             print(f"  note: {note}")
-        failures = [f for s in run.studies for f in s.failures]
-        for f in failures:
+        for f in run.failures:
             print(f"  failed: {f}")
         print(f"  report    {args.out}/report.md, {args.out}/report.html "
               f"({time.perf_counter() - started:.1f} s)")
     if run.fem_missing:
         raise SolverError(f"{run.fem_missing}; the report has the half-space parts only")
+    if run.failures:
+        raise SolverError(f"{len(run.failures)} run(s) failed, the report lists them: "
+                          + "; ".join(run.failures))
     return 0
 
 

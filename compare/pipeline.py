@@ -59,6 +59,8 @@ class CompareRun:
     notes: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     fem_missing: str | None = None
+    #: runs that failed (the case comparison, study variants): the CLI exits 1 on any
+    failures: list[str] = field(default_factory=list)
 
 
 def _metrics_csv(cmp: Comparison) -> str:
@@ -111,6 +113,7 @@ def run_compare(
             hs, fe = cache.run("halfspace", case), cache.run("fem", case)
         except SolverError as exc:
             run.notes.append(f"The comparison on the case itself failed: {exc}")
+            run.failures.append(f"case: {exc}")
         else:
             run.comparison = compare_results(hs, fe, test_label="half-space", reference_label="FEM")
             run.verdicts += case_verdicts(run.comparison)
@@ -124,6 +127,7 @@ def run_compare(
         log.info("study %s", name)
         study = STUDIES[name](case, cache=cache, **kwargs)
         run.studies.append(study)
+        run.failures += [f"{name}: {f}" for f in study.failures]
         run.files += write_study(study, out, plots=plots)
         if plots and (out / f"{name}.png").exists() and study.rows:
             images[name] = out / f"{name}.png"

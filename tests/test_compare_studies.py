@@ -103,6 +103,31 @@ def test_a_failing_fem_run_is_recorded_and_the_study_goes_on():
     assert study.failures == ["R_s = 1 um: mesh too coarse (at h0 = -3 nm)"]
 
 
+def test_compare_collects_every_failed_run_and_the_cli_exits_1(tmp_path, monkeypatch):
+    """Failed runs are listed in the report and make ``vecontact compare`` exit 1."""
+    def flaky(case):
+        if case.radius < 3e-6:  # the case (1 um) and the 2 um variant of the reduced study
+            raise SolverError("mesh too coarse", h0=-3e-9)
+        return _fem(case)
+
+    cache = RunCache({"halfspace": _halfspace_power_law, "fem": flaky})
+    run = run_compare(default_case().with_overrides({"geometry.radius": 1e-6}), tmp_path / "r",
+                      studies=("finite_size",), cache=cache, reduced=True, plots=False)
+    assert run.failures[0].startswith("case: mesh too coarse")
+    assert any(f.startswith("finite_size: R_s = ") and "mesh too coarse" in f for f in run.failures)
+
+    import compare.pipeline as pipeline
+    from vecontact.cli import main
+
+    real = pipeline.run_compare
+    monkeypatch.setattr(pipeline, "run_compare",
+                        lambda case, out, **kw: real(case, out, **{**kw, "cache": cache}))
+    status = main(["compare", "--quiet", "--no-plots", "--set", "geometry.radius=1e-6",
+                   "--out", str(tmp_path / "cli")])
+    assert status == 1
+    assert (tmp_path / "cli" / "report.md").exists()  # the report is written before the exit
+
+
 def test_a_variant_the_fem_refuses_is_a_failed_row_not_an_abort():
     from vecontact.errors import CaseError
 
