@@ -32,10 +32,13 @@ from typing import Any
 import numpy as np
 
 from forces import VanDerWaals
+from vecontact.cantilever import Cantilever
 from vecontact.drive import Drive
 from vecontact.errors import CaseError
+from vecontact.powerlaw import TARGET_ERROR, PowerLawFit, fit_power_law, power_law_compliance
 
 __all__ = [
+    "Cantilever",
     "Case",
     "CreepTerm",
     "DEFAULT_CASE_TOML",
@@ -197,9 +200,27 @@ class Material:
     E_0: float  #: Pa
     terms: tuple[CreepTerm, ...] = ()
     sls_E_inf: float | None = field(default=None, repr=False, compare=False)  #: Pa
+    #: power-law creep ``C = 1/E_0 + C_1 t^m`` (vecontact.powerlaw): C_1, Pa^-1 s^-m
+    power_coefficient: float | None = None
+    #: m, in (0, 1)
+    power_exponent: float | None = None
+    #: the Kelvin-Voigt fit behind ``terms`` (set by :meth:`fitted`)
+    power_fit: PowerLawFit | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "E_0", _positive("material.E_0", self.E_0))
+        if (self.power_coefficient is None) != (self.power_exponent is None):
+            raise CaseError("material.power_exponent" if self.power_exponent is None
+                            else "material.power_coefficient",
+                            "is required: power-law creep needs both power_coefficient and "
+                            "power_exponent")
+        if self.power_coefficient is not None:
+            object.__setattr__(self, "power_coefficient",
+                               _positive("material.power_coefficient", self.power_coefficient))
+            m = _number("material.power_exponent", self.power_exponent, "a number in (0, 1)")
+            if not 0.0 < m < 1.0:
+                raise CaseError("material.power_exponent", f"must be in (0, 1); got {m:g}")
+            object.__setattr__(self, "power_exponent", m)
         object.__setattr__(self, "terms", tuple(self.terms))
         for i, term in enumerate(self.terms):
             _positive(f"material.terms[{i}].E", term.modulus)
@@ -232,7 +253,28 @@ class Material:
 
     @property
     def is_elastic(self) -> bool:
-        return not self.terms
+        return not self.terms and not self.is_power_law
+
+    @property
+    def is_power_law(self) -> bool:
+        return self.power_coefficient is not None
+
+    def fitted(self, t_end: float) -> Material:
+        """A power law with its Kelvin-Voigt series for ``[0, t_end]`` (s).
+
+        The solvers see only ``terms``; :meth:`compliance` stays the
+        exact law and :meth:`series_compliance` is what they integrate.
+        """
+        try:
+            fit = fit_power_law(self.E_0, self.power_coefficient, self.power_exponent, t_end)
+        except ValueError as exc:
+            raise CaseError("material.power_exponent",
+                            f"{exc} over the drive's {t_end:g} s (needs < "
+                            f"{TARGET_ERROR:.2%}); an exponent this close to 0 or 1 is "
+                            "not representable") from None
+        terms = tuple(CreepTerm(1.0 / a, tau) for a, tau in zip(fit.amplitudes, fit.taus,
+                                                                 strict=True))
+        return dataclasses.replace(self, terms=terms, power_fit=fit)
 
     @property
     def E_inf(self) -> float:
@@ -253,7 +295,17 @@ class Material:
         return np.array([1.0 / t.modulus for t in self.terms])
 
     def compliance(self, t: float | np.ndarray) -> np.ndarray:
-        """Creep compliance ``C(t) = 1/E(t)``, 1/Pa, for t >= 0 (s)."""
+        """Creep compliance ``C(t) = 1/E(t)``, 1/Pa, for t >= 0 (s).
+
+        The exact law: for power-law creep ``1/E_0 + C_1 t^m``, not the
+        series the solvers integrate (:meth:`series_compliance`).
+        """
+        if self.is_power_law:
+            return power_law_compliance(t, self.E_0, self.power_coefficient, self.power_exponent)
+        return self.series_compliance(t)
+
+    def series_compliance(self, t: float | np.ndarray) -> np.ndarray:
+        """The Kelvin-Voigt series ``1/E_0 + sum_k (1 - exp(-t/tau_k))/E_k``, 1/Pa."""
         t = np.asarray(t, dtype=float)
         c = np.full_like(t, 1.0 / self.E_0)
         for term in self.terms:
@@ -262,7 +314,20 @@ class Material:
 
     @classmethod
     def from_dict(cls, d: dict) -> Material:
-        _check_keys("material", d, ("E", "E_inf", "E_0", "tau", "terms"))
+        _check_keys("material", d, MATERIAL_KEYS)
+        power = [k for k in ("power_coefficient", "power_exponent") if k in d]
+        if power:
+            extra = sorted(set(d) - {"E_0", "power_coefficient", "power_exponent"})
+            if extra:
+                raise CaseError(
+                    f"material.{extra[0]}",
+                    "power-law creep takes only E_0, power_coefficient and power_exponent "
+                    "(E_inf = 0; no tau, terms or E)")
+            for key in ("E_0", "power_coefficient", "power_exponent"):
+                if key not in d:
+                    raise CaseError(f"material.{key}", "is required for power-law creep")
+            return cls(E_0=d["E_0"], power_coefficient=d["power_coefficient"],
+                       power_exponent=d["power_exponent"])
         if "E" in d:
             extra = sorted(set(d) - {"E"})
             if extra:
@@ -310,6 +375,9 @@ class Material:
         An SLS built from ``E_inf, E_0, tau`` is written in that form; a
         material built from terms keeps the terms form (exact moduli).
         """
+        if self.is_power_law:
+            return {"E_0": self.E_0, "power_coefficient": self.power_coefficient,
+                    "power_exponent": self.power_exponent}
         if self.is_elastic:
             return {"E": self.E_0}
         if self.sls_E_inf is not None:
@@ -434,9 +502,9 @@ def _dataclass_from_dict(cls, section: str, d: dict):
     return cls(**d)
 
 
-SECTIONS = ("geometry", "forces", "material", "drive", "numerics", "fem")
+SECTIONS = ("geometry", "forces", "material", "drive", "cantilever", "numerics", "fem")
 DRIVE_KEYS = ("kind", "start", "turn", "speed", "points")
-MATERIAL_KEYS = ("E", "E_inf", "E_0", "tau", "terms")
+MATERIAL_KEYS = ("E", "E_inf", "E_0", "tau", "terms", "power_coefficient", "power_exponent")
 
 
 # -- the case -----------------------------------------------------------------
@@ -454,10 +522,29 @@ class Case:
     drive: Drive
     numerics: Numerics = field(default_factory=Numerics)
     fem: FemSettings = field(default_factory=FemSettings)
+    #: the probe's spring (``[cantilever]``); None = rigid drive of h0
+    cantilever: Cantilever | None = None
 
     def __post_init__(self) -> None:
         _positive("forces.hamaker", self.forces.hamaker)
         _positive("forces.z0", self.forces.z0)
+        mat, drive = self.material, self.drive
+        if mat.is_power_law:
+            if drive.is_static:
+                raise CaseError("drive.kind", "'static' has no meaning for power-law creep "
+                                "(E_inf = 0: there is no relaxed limit); use a timed drive")
+            if mat.power_fit is None or mat.power_fit.t_end != drive.duration:
+                object.__setattr__(self, "material", mat.fitted(drive.duration))
+        if drive.is_load:
+            # the deepest h0 a solver must resolve: Hertz at the largest load with the
+            # most compliant modulus (the series' E_inf), JKR-padded by the solvers
+            f_max = max(0.0, max(f for _, f in drive.points))
+            depth = (3 * f_max * self.radius / (2 * self.material.E_inf)) ** (2 / 3) / self.radius
+            object.__setattr__(self, "drive", drive.with_depth(depth))
+        if self.cantilever is not None and self.numerics.trace_unstable and drive.is_static:
+            raise CaseError("numerics.trace_unstable",
+                            "is not available with [cantilever] (the static path under a "
+                            "spring is traced as stable states and jumps only)")
 
     # -- derived quantities (never stored twice) ---------------------------
     @property
@@ -492,13 +579,14 @@ class Case:
             drive=Drive(**drive_d),
             numerics=_dataclass_from_dict(Numerics, "numerics", d.get("numerics", {})),
             fem=_dataclass_from_dict(FemSettings, "fem", d.get("fem", {})),
+            cantilever=(Cantilever.from_dict(d["cantilever"]) if "cantilever" in d else None),
         )
 
     def to_dict(self) -> dict:
         """Nested dict of the full resolved case (TOML/JSON-able)."""
         numerics = {k: v for k, v in dataclasses.asdict(self.numerics).items() if v is not None}
         fem = {k: v for k, v in dataclasses.asdict(self.fem).items() if v is not None}
-        return {
+        out = {
             "geometry": self.geometry.to_dict(),
             "forces": {"hamaker": self.forces.hamaker, "z0": self.forces.z0},
             "material": self.material.to_dict(),
@@ -506,6 +594,9 @@ class Case:
             "numerics": numerics,
             "fem": fem,
         }
+        if self.cantilever is not None:
+            out["cantilever"] = self.cantilever.to_dict()
+        return out
 
     def with_overrides(self, overrides: dict[str, Any]) -> Case:
         """New case with dotted-key overrides, e.g. ``{"drive.speed": 2e-6}``.
@@ -577,6 +668,15 @@ def _override_material(current: dict, name: str, value: Any) -> dict:
         return {"E": value}
     if name == "terms":
         return {"E_0": current.get("E_0", current.get("E")), "terms": value}
+    if name in ("power_coefficient", "power_exponent"):  # -> power law, keeping E_0
+        out = {k: current[k] for k in ("power_coefficient", "power_exponent") if k in current}
+        out["E_0"] = current.get("E_0", current.get("E"))
+        out.setdefault("power_coefficient", None)
+        out.setdefault("power_exponent", None)
+        out[name] = value
+        return out
+    if "power_coefficient" in current and name in ("E_inf", "tau"):
+        current = {"E_0": current.get("E_0")}
     out = dict(current)
     if "E" in out:  # elastic -> SLS: start from E as E_inf
         out = {"E_inf": out["E"], "E_0": None, "tau": None}
@@ -595,6 +695,10 @@ def _override_material(current: dict, name: str, value: Any) -> dict:
 
 
 def _finish_material(d: dict) -> dict:
+    for key in ("power_coefficient", "power_exponent"):
+        if key in d and d[key] is None:
+            raise CaseError(f"material.{key}", "is required when switching to power-law creep "
+                            "(give power_coefficient and power_exponent)")
     missing = [k for k in ("E_inf", "E_0", "tau") if k in d and d[k] is None]
     if missing:
         raise CaseError(
@@ -608,10 +712,11 @@ def _finish_material(d: dict) -> dict:
 def _finish_drive(d: dict, given: set[str]) -> dict:
     """Drop keys that a drive kind switched by an override does not take."""
     d = dict(d)
-    if "drive.points" in given and "drive.kind" not in given:
+    if "drive.points" in given and "drive.kind" not in given and d.get("kind") != "load":
         d["kind"] = "path"
     kind = d.get("kind")
-    keep = {"path": ("points",), "static": ("start", "turn"), "triangle": ("start", "turn", "speed")}
+    keep = {"path": ("points",), "load": ("points",), "static": ("start", "turn"),
+            "triangle": ("start", "turn", "speed")}
     if isinstance(kind, str) and kind in keep:
         for key in ("start", "turn", "speed", "points"):
             if key in d and key not in keep[kind] and f"drive.{key}" not in given:

@@ -16,13 +16,25 @@ Kinds
     quasi-static equilibrium path ``start -> turn -> start`` (no speed):
     the elastic modulus E, or E_inf (the relaxed limit) of a viscoelastic
     material.
+``load``
+    load control: piecewise-linear ``points = [[t_s, F_N], ...]`` of the
+    force (N, > 0 compressive), strictly increasing times. The contact is
+    made at t = 0 at the first load with an unstressed history; rising
+    load is the *approach* (loading) branch, falling load the *retract*
+    branch; the run ends where the contact cannot hold the load (the
+    jump out, the pull-off).
+
+With a ``[cantilever]`` (vecontact.cantilever) the lengths of
+``triangle``, ``path`` and ``static`` are positions of the cantilever
+base Z, and h0 = Z + F/k follows from the equilibrium.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,7 +44,7 @@ __all__ = ["Drive", "APPROACH", "RETRACT"]
 
 APPROACH = "approach"
 RETRACT = "retract"
-KINDS = ("triangle", "path", "static")
+KINDS = ("triangle", "path", "static", "load")
 
 
 def _finite(field: str, value: float) -> float:
@@ -68,6 +80,9 @@ class Drive:
     turn: float | None = None  #: m
     speed: float | None = None  #: m/s
     points: tuple[tuple[float, float], ...] | None = None
+    #: load drives: deepest h0 (m) the solvers must resolve, set by the Case
+    #: from the material (Hertz at the largest load); not part of the file
+    depth: float | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -98,28 +113,46 @@ class Drive:
         elif self.kind == "static":
             if self.speed is not None:
                 raise CaseError("drive.speed", "a static drive has no speed; remove the key")
-        elif self.kind == "path":
-            self._check_path()
+        else:
+            self._check_points()
 
-    def _check_path(self) -> None:
+    def _check_points(self) -> None:
+        pair = "[t_s, F_N]" if self.kind == "load" else "[t_s, h0_m]"
         if self.points is None:
-            raise CaseError("drive.points", "is required for kind = 'path'")
+            raise CaseError("drive.points", f"is required for kind = {self.kind!r}")
         if self.speed is not None or self.start is not None or self.turn is not None:
-            raise CaseError("drive", "kind = 'path' takes only 'points' (no start, turn, speed)")
+            raise CaseError("drive", f"kind = {self.kind!r} takes only 'points' (no start, turn, "
+                            "speed)")
         try:
             pts = [(float(t), float(h)) for t, h in self.points]
         except (TypeError, ValueError):
-            raise CaseError("drive.points", "must be a list of [t_s, h0_m] pairs") from None
+            raise CaseError("drive.points", f"must be a list of {pair} pairs") from None
         if len(pts) < 2:
-            raise CaseError("drive.points", "needs at least two [t_s, h0_m] points")
+            raise CaseError("drive.points", f"needs at least two {pair} points")
         arr = np.array(pts)
         if not np.all(np.isfinite(arr)):
             raise CaseError("drive.points", "must be finite numbers")
         if np.any(np.diff(arr[:, 0]) <= 0):
             raise CaseError("drive.points", "times must be strictly increasing")
-        if np.all(arr[:, 1] == arr[0, 1]):
+        if self.kind == "load":
+            if arr[0, 0] != 0.0:
+                raise CaseError("drive.points", f"a load drive starts at t = 0 (the contact is "
+                                f"made then); got t = {arr[0, 0]:g} s")
+        elif np.all(arr[:, 1] == arr[0, 1]):
             raise CaseError("drive.points", "h0 never changes: nothing to drive")
         object.__setattr__(self, "points", tuple(pts))
+
+    @property
+    def is_load(self) -> bool:
+        return self.kind == "load"
+
+    def with_depth(self, depth: float) -> Drive:
+        """This load drive with the deepest h0 estimate ``-depth`` (m)."""
+        return dataclasses.replace(self, depth=float(depth))
+
+    def load(self, t: float | np.ndarray) -> np.ndarray:
+        """Prescribed force at time t (N, > 0 compressive); load drives only."""
+        return self.h0(t)
 
     # -- piecewise-linear representation ---------------------------------
     @property
@@ -132,7 +165,7 @@ class Drive:
         For a static drive the "times" are a pseudo-time (one unit per m of
         travel), so that the same machinery orders the path.
         """
-        if self.kind == "path":
+        if self.kind in ("path", "load"):
             arr = np.array(self.points, dtype=float)
             return arr[:, 0].copy(), arr[:, 1].copy()
         speed = self.speed if self.kind == "triangle" else 1.0
@@ -151,6 +184,13 @@ class Drive:
 
     @property
     def h0_min(self) -> float:
+        """Smallest h0 (base position with a cantilever: a lower bound of h0), m.
+
+        Load drives: the estimate the Case sets (``-depth``), since h0
+        follows from the load.
+        """
+        if self.kind == "load":
+            return -(self.depth or 0.0)
         return float(self.knots()[1].min())
 
     def h0(self, t: float | np.ndarray) -> np.ndarray:
@@ -172,8 +212,11 @@ class Drive:
         dwells and then retracts is all on the retract branch).
         """
         tk, hk = self.knots()
-        slopes = np.diff(hk)
-        moving = slopes[slopes != 0]  # never empty: a path must move
+        # a rising load is the loading (approach) branch: h0 falls
+        slopes = -np.diff(hk) if self.kind == "load" else np.diff(hk)
+        moving = slopes[slopes != 0]
+        if not len(moving):  # a constant load: loading
+            moving = np.array([-1.0])
         current = APPROACH if moving[0] < 0 else RETRACT
         seg_label = []
         for s in slopes:
@@ -189,8 +232,8 @@ class Drive:
         return labels.astype(str)
 
     def to_dict(self) -> dict:
-        if self.kind == "path":
-            return {"kind": "path", "points": [list(p) for p in self.points]}
+        if self.kind in ("path", "load"):
+            return {"kind": self.kind, "points": [list(p) for p in self.points]}
         d = {"kind": self.kind, "start": self.start, "turn": self.turn}
         if self.kind == "triangle":
             d["speed"] = self.speed

@@ -115,8 +115,11 @@ def _write_trajectory(result: Result, path: Path) -> None:
     ]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([col for _, col in TRAJECTORY_FIELDS] + ["branch"] + diag_cols)
+        lever = [] if result.case.cantilever is None else ["base_m", "deflection_m"]
+        w.writerow([col for _, col in TRAJECTORY_FIELDS] + lever + ["branch"] + diag_cols)
         cols = [getattr(result, name) for name, _ in TRAJECTORY_FIELDS]
+        if lever:
+            cols += [result.base, result.deflection]
         diag = [result.diagnostics[k] for k in diag_cols]
         for i in range(len(result)):
             w.writerow(
@@ -184,6 +187,7 @@ def load_result(out_dir: str | Path) -> Result:
             kind=j["kind"], t=j["t_s"], h0=j["h0_m"], h0_end=j["h0_end_m"],
             force_before=j["force_before_N"], force_after=j["force_after_N"],
             h_center_before=j["h_center_before_m"], h_center_after=j["h_center_after_m"],
+            base=j.get("base_m"),
         )
         for j in meta.get("jumps", [])
     )

@@ -16,6 +16,7 @@ from vecontact.result import Jump, Result
 __all__ = [
     "CONTACT_GAP_FACTOR",
     "contact_radius",
+    "contact_time",
     "detect_jumps",
     "dissipated_energy",
     "pull_off_force",
@@ -68,6 +69,27 @@ def pull_off_force(result: Result) -> float | None:
     if not mask.any():
         return None
     return float(max(0.0, -result.force[mask].min()))
+
+
+def pull_off_index(result: Result) -> int | None:
+    """Step of the pull-off force (most negative force on retract), or None."""
+    mask = result.on_branch(RETRACT)
+    if not mask.any():
+        return None
+    idx = np.flatnonzero(mask)
+    return int(idx[np.argmin(result.force[idx])])
+
+
+def contact_time(result: Result) -> float | None:
+    """Time (s) spent with a contact radius > 0; None for a static drive.
+
+    Trapezoidal in the indicator: a step with contact at one end only
+    counts half (the contact is made or lost within it).
+    """
+    if result.case.drive.is_static:
+        return None  # its "time" is drive travel
+    inside = (result.contact_radius > 0).astype(float)
+    return float(np.sum(0.5 * (inside[1:] + inside[:-1]) * np.diff(result.t)))
 
 
 def dissipated_energy(result: Result) -> float | None:
@@ -126,6 +148,8 @@ def summary(result: Result) -> dict[str, Any]:
     case = result.case
     pull_off = pull_off_force(result)
     jkr = jkr_pull_off(case.radius, case.work_of_adhesion)
+    i_po = pull_off_index(result)
+    fit = case.material.power_fit
     return {
         "pull_off_force_N": pull_off,
         "pull_off_over_jkr": None if pull_off is None else pull_off / jkr,
@@ -135,6 +159,16 @@ def summary(result: Result) -> dict[str, Any]:
         "max_force_N": float(result.force.max()) if len(result) else None,
         "min_force_N": float(result.force.min()) if len(result) else None,
         "jumps": [j.to_dict() for j in result.jumps],
+        "contact_radius_at_pull_off_m": (None if i_po is None or pull_off is None
+                                         else float(result.contact_radius[i_po])),
+        "contact_time_s": contact_time(result),
+        "power_law_fit": None if fit is None else {
+            "n_terms": len(fit.taus),
+            "max_relative_error": fit.max_relative_error,
+            "span_s": [fit.t_check, fit.t_end],
+            "shortest_tau_s": float(fit.taus.min()),
+            "longest_tau_s": float(fit.taus.max()),
+        },
         "n_steps": len(result),
         "wall_time_s": result.wall_time,
     }

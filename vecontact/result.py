@@ -64,6 +64,11 @@ class Jump:
 
     ``h0`` is where the transition starts and ``h0_end`` where it ends (equal
     for a quasi-static, instantaneous jump). Forces in N, gaps in m.
+    With a cantilever, ``base`` is the base position Z (m) of the jump
+    (the same before and after: the spring lets the probe jump at fixed
+    Z). Under load control the jump out ends the run: ``h0_end``,
+    ``force_after`` and ``h_center_after`` are those of the last
+    equilibrium (the surfaces then separate without bound).
     """
 
     kind: str
@@ -74,6 +79,7 @@ class Jump:
     force_after: float
     h_center_before: float
     h_center_after: float
+    base: float | None = None  #: m, cantilever base Z
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -85,6 +91,7 @@ class Jump:
             "force_after_N": self.force_after,
             "h_center_before_m": self.h_center_before,
             "h_center_after_m": self.h_center_after,
+            **({} if self.base is None else {"base_m": self.base}),
         }
 
 
@@ -140,6 +147,18 @@ class Result:
 
     def __len__(self) -> int:
         return len(self.t)
+
+    @property
+    def base(self) -> np.ndarray | None:
+        """Cantilever base position ``Z = h0 - F/k`` (m); None without one."""
+        lever = self.case.cantilever
+        return None if lever is None else lever.base(self.h0, self.force)
+
+    @property
+    def deflection(self) -> np.ndarray | None:
+        """Cantilever deflection ``F/k`` (m, > 0 bent away); None without one."""
+        lever = self.case.cantilever
+        return None if lever is None else lever.deflection(self.force)
 
     def on_branch(self, branch: str) -> np.ndarray:
         """Boolean mask of the steps on ``branch`` (approach/retract)."""
