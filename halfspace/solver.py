@@ -205,6 +205,11 @@ def _solve(case: Case, progress) -> Result:
     # small dense LAPACK calls: extra BLAS threads only add contention
     with threadpool_limits(limits=1, user_api="blas"):
         method = case.numerics.method
+        # issue 10 hook: a cantilever or load control wraps the step solve (constraint.py)
+        from halfspace.constraint import needs_constraint, solve_constrained
+
+        if needs_constraint(case):
+            return solve_constrained(case, started=started, progress=progress)
         if method == "cda":
             from halfspace.cda import solve_cda
 
