@@ -111,6 +111,11 @@ def _single_threaded_blas():
 
 
 def _solve(case, *, progress, on_step, extra_h0) -> Result:
+    # issue 10 hook: a cantilever or load control wraps the step solve (fem/constraint.py)
+    from fem.constraint import needs_constraint, solve_constrained
+
+    if needs_constraint(case):
+        return solve_constrained(case, progress=progress)
     wall = time.perf_counter()
     res = resolve(case)
     fem, z0 = case.fem, case.forces.z0

@@ -38,6 +38,7 @@ from its linear extrapolation).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -58,6 +59,7 @@ from halfspace.model import Model, build_model
 from halfspace.static import DMT_FORCE
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
+from vecontact.drive import Drive
 from vecontact.errors import CaseError, SolverError
 from vecontact.result import Jump, Result
 
@@ -280,11 +282,14 @@ class ConstrainedStepper:
             tol = kv.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
             err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
             moved = abs(ev.h0 - state.ev.h0)
-            if not jumped and (err > 4 * tol or moved > kv.max_dh0):
+            # far from contact the error estimate alone controls the step (the base of
+            # a soft cantilever travels microns there): the cap grows with the gap
+            cap = max(kv.max_dh0, 0.05 * float(state.ev.gap.min()))
+            if not jumped and (err > 4 * tol or moved > cap):
                 if dt > FOLD_DT * t_end:
                     self.stats["n_rejected"] += 1
                     dt *= max(0.2, min(0.9 * math.sqrt(tol / err) if err > 0 else 1.0,
-                                       0.9 * kv.max_dh0 / max(moved, 1e-300)))
+                                       0.9 * cap / max(moved, 1e-300)))
                     continue
                 # a large change in a vanishing step: the globalized Newton has
                 # crossed the fold by itself (a stiff spring: h0 stays, u jumps)
@@ -301,7 +306,7 @@ class ConstrainedStepper:
                 progress(state.t / t_end)
             grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
             if moved > 0:
-                grow = min(grow, max(0.3, kv.max_dh0 / moved))
+                grow = min(grow, max(0.3, cap / moved))
             dt *= 0.5 if restart else grow
         return records, jumps, False
 
@@ -326,6 +331,20 @@ class ConstrainedStepper:
                     h_center_after=after.ev.gap[0] * z0, base=base)
 
 
+def _grid_case(case: Case) -> Case:
+    """The case the grid is chosen for (:func:`halfspace.model.discretization`).
+
+    A load drive's knots are forces, so the grid rules see an equivalent
+    displacement drive instead: from 5 z0 to the deepest h0 the load can
+    reach (the Case's Hertz estimate) over the drive's duration.
+    """
+    if not case.drive.is_load:
+        return case
+    proxy = Drive(kind="path", points=((0.0, 5 * case.forces.z0),
+                                       (case.drive.duration, case.drive.h0_min)))
+    return dataclasses.replace(case, drive=proxy)
+
+
 def solve_constrained(case: Case, *, started: float, progress=None) -> Result:
     """Solve a cantilever or load-controlled case (module docstring)."""
     from halfspace.solver import result_from_states
@@ -333,7 +352,7 @@ def solve_constrained(case: Case, *, started: float, progress=None) -> Result:
     if case.numerics.method != "newton":
         raise CaseError("numerics.method", f"{case.numerics.method!r} drives h0 only; a "
                         "[cantilever] or a load drive needs 'newton'")
-    model = build_model(case)
+    model = build_model(_grid_case(case))
     stepper = ConstrainedStepper(case, model)
     records, jumps, broke = stepper.run(progress)
     t = np.array([r[0] for r in records]) * stepper.time_unit
@@ -348,10 +367,11 @@ def solve_constrained(case: Case, *, started: float, progress=None) -> Result:
         progress(1.0)
     diagnostics = {"iterations": np.array([r[2] for r in records]), **stepper.stats,
                    "broke_off": broke}
-    return result_from_states(
+    result = result_from_states(
         model, "static" if case.drive.is_static else "newton", t, states, branch,
         profile_mask=profile_mask, jumps=tuple(j for _, j in jumps), diagnostics=diagnostics,
         wall_time=time.perf_counter() - started,
         settings={"control": "load" if case.drive.is_load else "cantilever",
                   "step_tol_m": case.numerics.step_tol,
                   "max_drive_step_m": case.numerics.max_drive_step})
+    return dataclasses.replace(result, case=case)

@@ -1,0 +1,330 @@
+r"""Cantilever and load control for the FEM sphere (independent of halfspace).
+
+The FEM step (:class:`fem.stepping.StepSystem`) solves the sphere at a
+prescribed h0. Under a cantilever of stiffness k with its base at Z(t),
+or under a prescribed load P(t), the step must also satisfy (SI)
+
+.. math:: g(h_0) = k\,(h_0 - Z) + P - F(h_0) = 0
+
+(k = 0 under load control, P = 0 with a cantilever). Each step is a
+scalar Newton on h0 around the fixed-h0 step solve, with the slope
+``g' = k - dF/dh0``: the surface equilibrium ``(S - T) ds = df/dh0``
+(S the condensed bulk stiffness of the step, T the traction tangent,
+``df/dh0`` the traction change at fixed displacement) gives ``ds/dh0``,
+and ``dF/dh0 = int p'(h) (1 + c ds/dh0) dA``. ``g' <= 0`` at a
+converged state is a fold: the probe jumps at the same Z. This module
+finds the other side by *marching* h0 away from the fold (down on
+approach, up on retraction) with fixed-h0 solves, whose globalized
+Newton itself lands on the next stable branch, until g changes sign, and
+then the constrained Newton from the bracket. Under load control the
+fold is the pull-off: it is recorded and the run ends. A load drive
+starts with a contact made at t = 0 at the first load: instantaneous
+modulus, unstressed history.
+
+Shared with the half-space solver: only the force law, the case, the
+drive and the Result.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.linalg as sla
+
+from fem.model import build_model
+from fem.newton import NewtonFailure, newton_condensed
+from fem.settings import resolve
+from fem.stepping import State, StepSystem, step_load, step_update
+from vecontact.case import Case
+from vecontact.errors import SolverError
+from vecontact.observables import contact_radius
+from vecontact.result import Jump, Profiles, Result
+
+__all__ = ["needs_constraint", "solve_constrained"]
+
+#: outer Newton iterations on h0
+MAX_OUTER = 30
+#: a step this short (share of the drive) that still fails is a fold
+FOLD_DT = 1e-9
+
+
+class _Fold(NewtonFailure):
+    """g' <= 0 at a converged state."""
+
+
+def needs_constraint(case: Case) -> bool:
+    return case.cantilever is not None or case.drive.is_load
+
+
+class _Constrained:
+    def __init__(self, case: Case):
+        self.case = case
+        self.res = res = resolve(case)
+        fem, z0 = case.fem, case.forces.z0
+        self.z0 = z0
+        self.model = build_model(res.spec, case.forces, mirror=res.mirror,
+                                 intorder=fem.surface_order)
+        self.system = StepSystem(self.model, res.law, fem.method, tol=fem.newton_tol * z0,
+                                 max_iterations=fem.max_iterations)
+        self.load = case.drive.is_load
+        self.static = case.drive.is_static
+        lever = case.cantilever
+        self.k = 0.0 if (lever is None or self.load) else lever.spring_constant
+        self.tk, self.vk = case.drive.knots()  # s (static: m of travel) and Z (m) or P (N)
+        self.n_outer = 0
+
+    def control(self, t: float) -> tuple[float, float]:
+        """(Z, P) at time t."""
+        v = float(np.interp(t, self.tk, self.vk))
+        return (0.0, v) if self.load else (v, 0.0)
+
+    # -- one constrained step -----------------------------------------------
+    def _fixed(self, modulus, b, h0, u):
+        return self.system._solve(modulus, b, h0, u)
+
+    def slope(self, modulus: float, s: np.ndarray, h0: float) -> tuple[float, float]:
+        """(F, dF/dh0) at a converged fixed-h0 surface state s (N, N/m)."""
+        tr = self.model.traction
+        factor, scale = self.system._factor(modulus)
+        H = scale * factor.schur - tr.tangent(s, h0).toarray()
+        p, dp = tr.forces.traction(tr.gap(s, h0))
+        df_dh0 = tr.Phi.T @ (tr.weights * dp)  # traction change at fixed s
+        try:
+            ds = sla.cho_solve(sla.cho_factor(H, check_finite=False), df_dh0, check_finite=False)
+        except np.linalg.LinAlgError:
+            raise NewtonFailure("surface Hessian not positive definite") from None
+        return float(tr.weights @ p), float(tr.weights @ (dp * (1.0 + tr.mirror * (tr.Phi @ ds))))
+
+    def solve(self, modulus, b, h0, u, t):
+        """Constrained step to time t from the guess (h0, u): (h0, u, info, F).
+
+        The outer iteration works on the condensed surface block (the bulk
+        response to the history load, ``u_b``, is computed once per step)
+        and recovers the full field at the end; ``fem.method = "newton"``
+        solves the full problem at every outer iteration instead.
+        """
+        Z, P = self.control(t)
+        m, sys_ = self.model, self.system
+        condensed = sys_.method == "condensed"
+        if condensed:
+            factor, scale = sys_._factor(modulus)
+            u_b = factor.solve(b) / scale if np.any(b) else np.zeros(m.basis.N)
+            s = u[m.surface]
+        for _ in range(MAX_OUTER):
+            self.n_outer += 1
+            if condensed:
+                s, info = newton_condensed(scale * factor.schur, u_b[m.surface], m.traction, h0,
+                                           s, tol=sys_.tol, max_iterations=sys_.max_iterations)
+            else:
+                u, info = self._fixed(modulus, b, h0, u)
+                s = u[m.surface]
+            F, dF = self.slope(modulus, s, h0)
+            gp = self.k - dF
+            if gp <= 0:
+                raise _Fold(f"g' = {gp:.3g} N/m <= 0 at h0 = {h0:.6g} m")
+            dh = -(self.k * (h0 - Z) + P - F) / gp
+            if abs(dh) < sys_.tol:
+                break
+            gmin = float(np.min(m.traction.gap(s, h0)))
+            dh = max(dh, -0.5 * gmin) if dh < 0 else min(dh, max(4 * gmin, self.z0 + abs(h0)))
+            h0 += dh
+        else:
+            raise NewtonFailure("constraint Newton did not converge")
+        if condensed:
+            f, _ = m.traction.force_vector(s, h0)
+            load = np.zeros(m.basis.N)
+            load[m.surface] = f
+            u = u_b + factor.solve(load) / scale
+            u[m.surface] = s
+        return h0, u, info, F
+
+    def g_at(self, modulus, b, h0, u, t):
+        Z, P = self.control(t)
+        u, _ = self._fixed(modulus, b, h0, u)
+        F = self.model.traction.total_force(u[self.model.surface], h0)
+        return self.k * (h0 - Z) + P - F, u
+
+    def jump(self, modulus, b, state: State, t):
+        """March h0 from the fold until g changes sign, then land (module doc)."""
+        Z_new = self.control(t)[0]
+        sense = -1.0 if Z_new < self.control(state.t)[0] else 1.0
+        g0, _ = self.g_at(modulus, b, state.h0, state.u, t)
+        h_a, u_a = state.h0, state.u
+        step = 0.25 * self.z0
+        for _ in range(200):
+            if sense < 0:  # toward the counterface: never close more than half the gap
+                gmin = float(np.min(self.model.traction.gap(u_a[self.model.surface], h_a)))
+                step = min(step, max(0.25 * self.z0, 0.5 * gmin))
+            h_b = h_a + sense * step
+            try:
+                g_b, u_b = self.g_at(modulus, b, h_b, u_a, t)
+            except NewtonFailure:
+                step *= 0.5
+                if step < 1e-3 * self.z0:
+                    break
+                continue
+            if np.sign(g_b) != np.sign(g0):
+                # land from the far side of the bracket: the march reached that branch
+                w = g0 / (g0 - g_b) if g_b != g0 else 1.0
+                for h_guess, u_guess in ((h_b, u_b), (h_a + w * (h_b - h_a), u_b)):
+                    try:
+                        return self.solve(modulus, b, h_guess, u_guess, t)
+                    except NewtonFailure:
+                        continue  # an unstable root: march on
+                g0 = g_b
+            h_a, u_a = h_b, u_b
+            step *= 1.5
+        raise NewtonFailure("no stable state found at the same base position")
+
+    # -- the run --------------------------------------------------------------
+    def start(self) -> tuple[State, float]:
+        sys_ = self.system
+        t0 = float(self.tk[0])
+        if not self.load:
+            zero = sys_.zero_state(t0, float(self.vk[0]))
+            h0, u, _, F = self.solve(sys_.law.prony.long_term, np.zeros(self.model.basis.N),
+                                     float(self.vk[0]), zero.u, t0)
+            return State(t0, h0, u, sys_.model.strain.strain(u), zero.hist), F
+        # contact made at t = 0: instantaneous modulus, no history; walk in until
+        # the state carries the first load stably
+        inst = sys_.law.prony.instantaneous
+        b = np.zeros(self.model.basis.N)
+        zero = sys_.zero_state(t0, 5 * self.z0)
+        u, h0, F_prev, last = zero.u, 5.0 * self.z0, -np.inf, None
+        for _ in range(400):
+            try:
+                u, _ = self._fixed(inst, b, h0, u)
+            except NewtonFailure as exc:  # e.g. at the jump in: try a little deeper
+                last, h0 = exc, h0 - 0.2 * self.z0
+                continue
+            F = self.model.traction.total_force(u[self.model.surface], h0)
+            if F >= float(self.vk[0]) and F > F_prev:
+                try:
+                    h, uu, _, F = self.solve(inst, b, h0, u, t0)
+                    eps, hist = step_update(sys_.law, self.model.strain, zero, 0.0, uu)
+                    return State(t0, h, uu, eps, hist), F
+                except NewtonFailure as exc:
+                    last = exc
+            F_prev = F
+            h0 -= 0.2 * self.z0
+        raise SolverError(f"fem: no stable contact at the first load ({last})", t=t0)
+
+    def run(self, progress=None):
+        fem = self.case.fem
+        z0, m, sys_ = self.z0, self.model, self.system
+        state, F = self.start()
+        rows = [self._row(state, F)]
+        states = [state]
+        jumps: list[Jump] = []
+        t_end = float(self.tk[-1])
+        corners = self.tk[1:]
+        dt = (t_end - self.tk[0]) * 1e-3
+        n_rejected = 0
+        broke = False
+        while state.t < t_end * (1 - 1e-14):
+            t_corner = float(corners[np.searchsorted(corners, state.t * (1 + 1e-14), side="right")])
+            dt = min(dt, t_corner - state.t)
+            t_new = state.t + dt
+            if self.static:
+                modulus, b = sys_.law.prony.long_term, np.zeros(m.basis.N)
+            else:
+                modulus, b = step_load(sys_.law, m.strain, state, dt)
+            jumped = False
+            try:
+                h0, u, info, F = self.solve(modulus, b, state.h0, state.u, t_new)
+            except NewtonFailure as exc:
+                if dt > FOLD_DT * t_end:
+                    dt *= 0.25
+                    n_rejected += 1
+                    continue
+                if self.load:
+                    jumps.append(self._jump(state, state, rows[-1], rows[-1], "out"))
+                    broke = True
+                    break
+                try:
+                    h0, u, info, F = self.jump(modulus, b, state, t_new)
+                except NewtonFailure as exc2:
+                    raise SolverError(f"fem: the probe lost stability ({exc}) and landed "
+                                      f"nowhere ({exc2})", t=state.t, h0=state.h0) from None
+                jumped = True
+            g_old = m.traction.gap(state.u[m.surface], state.h0)
+            g_new = m.traction.gap(u[m.surface], h0)
+            change = float(np.max(np.abs(g_new - g_old) / np.maximum(np.minimum(g_new, g_old), z0)))
+            # far from contact the gap criterion alone is the step control: the base of
+            # a soft cantilever travels microns there
+            cap = max(fem.max_drive_step, fem.gap_tol * float(np.min(g_old)))
+            big = change > fem.gap_tol or abs(h0 - state.h0) > cap
+            if big and not jumped:
+                if dt > FOLD_DT * t_end:
+                    dt *= 0.5
+                    n_rejected += 1
+                    continue
+                jumped = True  # crossed a fold within a vanishing step
+            if self.static:
+                new = State(t_new, h0, u, m.strain.strain(u), state.hist)
+            else:
+                eps, hist = step_update(sys_.law, m.strain, state, dt, u)
+                new = State(t_new, h0, u, eps, hist)
+            row = self._row(new, F)
+            if jumped:
+                kind = "in" if row[4] < rows[-1][4] else "out"
+                jumps.append(self._jump(state, new, rows[-1], row, kind))
+            rows.append(row)
+            states.append(new)
+            state = new
+            if progress:
+                progress(state.t / t_end)
+            at_corner = abs(t_corner - t_new) <= 1e-12 * t_end
+            if at_corner or jumped:
+                dt *= 0.5
+            elif change < fem.gap_tol / 3 and abs(h0 - states[-2].h0) < cap / 3:
+                dt *= 1.5
+        return rows, states, jumps, n_rejected, broke
+
+    def _row(self, state: State, F: float):
+        m = self.model
+        s = state.u[m.surface]
+        gap = state.h0 + m.mirror * (m.surface_sag + s)
+        a = contact_radius(m.surface_r, gap, self.z0)[0]
+        return (state.t, state.h0, F, -m.mirror * s[0], gap[0], a)
+
+    def _jump(self, before: State, after: State, row_b, row_a, kind: str) -> Jump:
+        lever = self.case.cantilever
+        base = None if lever is None else float(lever.base(row_b[1], row_b[2]))
+        return Jump(kind=kind, t=after.t, h0=row_b[1], h0_end=row_a[1], force_before=row_b[2],
+                    force_after=row_a[2], h_center_before=row_b[4], h_center_after=row_a[4],
+                    base=base)
+
+
+def solve_constrained(case: Case, *, progress=None) -> Result:
+    """Run a cantilever or load-controlled case with the FEM (module docstring)."""
+    wall = time.perf_counter()
+    c = _Constrained(case)
+    rows, states, jumps, n_rejected, broke = c.run(progress)
+    arr = np.array(rows)
+    t, h0, force, u0, hc, a = arr.T
+    m = c.model
+    spacing = case.numerics.profile_spacing
+    level = np.floor(h0 / spacing)
+    pick = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
+    gaps = np.array([states[i].h0 + m.mirror * (m.surface_sag + states[i].u[m.surface])
+                     for i in pick])
+    profiles = Profiles(r=m.surface_r, t=t[pick], h0=h0[pick], branch=case.drive.branches(t[pick]),
+                        gap=gaps, deformation=np.array([-m.mirror * states[i].u[m.surface]
+                                                        for i in pick]),
+                        pressure=m.traction.forces.traction(gaps)[0])
+    settings = dict(c.res.to_dict(), method=case.fem.method, relaxation=case.fem.relaxation,
+                    counterface=case.fem.counterface, holder=case.fem.holder,
+                    poisson=case.fem.poisson, n_dofs=int(m.basis.N),
+                    n_surface_dofs=int(len(m.surface)),
+                    control="load" if case.drive.is_load else "cantilever")
+    diagnostics = {"n_rejected": n_rejected, "n_outer": c.n_outer, "broke_off": broke,
+                   "n_factorizations": int(c.system.n_factorizations)}
+    if progress:
+        progress(1.0)
+    return Result(case=case, solver="fem", method=case.fem.method, t=t, h0=h0, force=force,
+                  u0=u0, h_center=hc, contact_radius=a, branch=case.drive.branches(t),
+                  profiles=profiles, jumps=tuple(jumps), diagnostics=diagnostics,
+                  settings=settings, wall_time=time.perf_counter() - wall)
+
