@@ -50,7 +50,7 @@ def test_fem_load_control_pull_off_matches_halfspace():
 
 def test_fem_soft_cantilever_jumps_and_pull_off_match_halfspace():
     k = 0.1
-    hs, fe = both(drive=(("kind", "path"), ("points", ((0, 6e-9), (1, -3e-9), (2, 1.0e-7)))),
+    hs, fe = both(drive=(("kind", "path"), ("points", ((0, 8e-9), (1, -3e-9), (2, 1.0e-7)))),
                   cantilever=(("spring_constant", k),))
     assert [j.kind for j in fe.jumps] == [j.kind for j in hs.jumps] == ["in", "out"]
     h_star = (1e-20 * 2e-6 / (3 * k)) ** (1 / 3)

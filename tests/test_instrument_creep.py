@@ -43,11 +43,9 @@ def hold(material, duration=1e-2, **extra):
 
 
 @functools.cache
-def creep(solver: str, name: str):
+def creep(name: str):
     case = hold(MATERIALS[name])
-    if solver == "fem":  # a small sphere at the coarsest allowed settings: still converged
-        case = case.with_overrides({"fem.gap_tol": 0.1})
-    return case, run_case(case, solver)
+    return case, run_case(case)
 
 
 def lee_radok_delta(case, t):
@@ -55,23 +53,39 @@ def lee_radok_delta(case, t):
     return a3 ** (2 / 3) / R
 
 
-#: largest error of the approach history, relative to its growth
-LEE_RADOK_TOL = {"halfspace": 0.01, "fem": 0.03}
-
-
 @pytest.mark.parametrize("name", list(MATERIALS))
-@pytest.mark.parametrize("solver", ["halfspace", "fem"])
-def test_creep_under_a_step_load_follows_lee_radok(solver, name):
-    case, r = creep(solver, name)
+def test_halfspace_creep_under_a_step_load_follows_lee_radok(name):
+    case, r = creep(name)
     delta = -r.u0  # approach: the central deformation is a flattening
     ref = lee_radok_delta(case, r.t)
     offset = delta[0] - ref[0]  # finite range of the force law, elastic at t = 0
-    assert abs(offset) < 0.1 * Z0 * (3 if solver == "fem" else 1)
+    assert abs(offset) < 0.1 * Z0
+    # measured 0.2-0.4 % of the growth (DMT-adhesion and finite-range shift not constant)
     err = np.max(np.abs(delta - offset - ref)) / (ref[-1] - ref[0])
-    assert err < LEE_RADOK_TOL[solver], f"{solver}/{name}: {err:.3g}"
+    assert err < 0.01, f"{name}: {err:.3g}"
     # the contact grows all the time under the constant load
-    assert np.all(np.diff(r.contact_radius) >= -1e-12) and r.contact_radius[-1] > 1.5 * r.contact_radius[0]
+    assert np.all(np.diff(r.contact_radius) >= -1e-12)
+    assert r.contact_radius[-1] > 1.5 * r.contact_radius[0]
     assert r.force == pytest.approx(F0, rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(MATERIALS))
+def test_fem_creep_is_its_elastic_response_at_the_creep_compliance(name):
+    """Lee-Radok for the FEM's own geometry: at constant load, delta(t) is the
+    elastic approach with E = 1/C(t) (the finite sphere and its holder make that
+    differ from the half-space closed form by a few per cent at R_s = 1 um, which
+    is the model difference, not a creep error). Measured: 0.02 % (SLS), 0.07 %
+    (two terms), 0.2 % (power law) of the growth."""
+    t_end = 3e-3
+    over = {"geometry": {"radius": 1e-6}, "fem": {"gap_tol": 0.1}}
+    case = hold(MATERIALS[name], duration=t_end, **over)
+    r = run_case(case, "fem")
+    elastic = run_case(hold({"E": 1.0 / float(case.material.compliance(t_end))},
+                            duration=t_end, **over), "fem")
+    growth = elastic.u0[-1] - r.u0[0]
+    assert abs(r.u0[-1] - elastic.u0[-1]) < 5e-3 * abs(growth)
+    assert np.all(np.diff(r.contact_radius) >= -1e-12)
 
 
 def test_power_law_with_vanishing_creep_is_elastic_E0():
@@ -83,12 +97,12 @@ def test_power_law_with_vanishing_creep_is_elastic_E0():
 
 def test_power_law_contact_keeps_growing_without_a_relaxed_limit():
     """E_inf = 0: under a constant load delta grows like t^(2m/3) for ever."""
-    case, r = creep("halfspace", "power")
+    case, r = creep("power")
     late = r.t > 1e-3
     rate = np.diff(-r.u0[late]) / np.diff(r.t[late])
     assert np.all(rate > 0)
     # the growth rate falls like t^(2m/3 - 1), never to a plateau; an SLS stops
-    _, sls = creep("halfspace", "sls")
+    _, sls = creep("sls")
     ratio_power = (-r.u0[-1] + r.u0[np.searchsorted(r.t, 5e-3)]) / -r.u0[-1]
     ratio_sls = (-sls.u0[-1] + sls.u0[np.searchsorted(sls.t, 5e-3)]) / -sls.u0[-1]
     assert ratio_power > 0.05 > 10 * ratio_sls
