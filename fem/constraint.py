@@ -83,8 +83,8 @@ class _Constrained:
     def _fixed(self, modulus, b, h0, u):
         return self.system._solve(modulus, b, h0, u)
 
-    def slope(self, modulus: float, s: np.ndarray, h0: float) -> tuple[float, float]:
-        """(F, dF/dh0) at a converged fixed-h0 surface state s (N, N/m)."""
+    def slope(self, modulus: float, s: np.ndarray, h0: float):
+        """(F, dF/dh0, ds/dh0) at a converged fixed-h0 surface state s (N, N/m, 1)."""
         tr = self.model.traction
         factor, scale = self.system._factor(modulus)
         H = scale * factor.schur - tr.tangent(s, h0).toarray()
@@ -94,7 +94,8 @@ class _Constrained:
             ds = sla.cho_solve(sla.cho_factor(H, check_finite=False), df_dh0, check_finite=False)
         except np.linalg.LinAlgError:
             raise NewtonFailure("surface Hessian not positive definite") from None
-        return float(tr.weights @ p), float(tr.weights @ (dp * (1.0 + tr.mirror * (tr.Phi @ ds))))
+        return (float(tr.weights @ p), float(tr.weights @ (dp * (1.0 + tr.mirror * (tr.Phi @ ds)))),
+                ds)
 
     def solve(self, modulus, b, h0, u, t):
         """Constrained step to time t from the guess (h0, u): (h0, u, info, F).
@@ -119,16 +120,22 @@ class _Constrained:
             else:
                 u, info = self._fixed(modulus, b, h0, u)
                 s = u[m.surface]
-            F, dF = self.slope(modulus, s, h0)
+            F, dF, ds = self.slope(modulus, s, h0)
             gp = self.k - dF
             if gp <= 0:
                 raise _Fold(f"g' = {gp:.3g} N/m <= 0 at h0 = {h0:.6g} m")
             dh = -(self.k * (h0 - Z) + P - F) / gp
             if abs(dh) < sys_.tol:
                 break
-            gmin = float(np.min(m.traction.gap(s, h0)))
-            dh = max(dh, -0.5 * gmin) if dh < 0 else min(dh, max(4 * gmin, self.z0 + abs(h0)))
-            h0 += dh
+            # predictor along the solution curve; no predicted gap may halve
+            gap = m.traction.gap(s, h0)
+            dh = min(dh, max(4 * float(gap.min()), self.z0 + abs(h0)))
+            while np.any(m.traction.gap(s + ds * dh, h0 + dh) < 0.5 * gap):
+                dh *= 0.5
+            s, h0 = s + ds * dh, h0 + dh
+            if not condensed:
+                u = u.copy()
+                u[m.surface] = s
         else:
             raise NewtonFailure("constraint Newton did not converge")
         if condensed:
@@ -199,7 +206,8 @@ class _Constrained:
                 last, h0 = exc, h0 - 0.2 * self.z0
                 continue
             F = self.model.traction.total_force(u[self.model.surface], h0)
-            if F >= float(self.vk[0]) and F > F_prev:
+            # in contact on the rising branch: the constrained Newton goes the rest
+            if F > F_prev and (F >= float(self.vk[0]) or F > 0):
                 try:
                     h, uu, _, F = self.solve(inst, b, h0, u, t0)
                     eps, hist = step_update(sys_.law, self.model.strain, zero, 0.0, uu)
