@@ -218,12 +218,14 @@ class _Constrained:
             h0 -= 0.2 * self.z0
         raise SolverError(f"fem: no stable contact at the first load ({last})", t=t0)
 
-    def run(self, progress=None):
+    def run(self, progress=None, on_step=None):
         fem = self.case.fem
         z0, m, sys_ = self.z0, self.model, self.system
         state, F = self.start()
         rows = [self._row(state, F)]
         states = [state]
+        if on_step:
+            on_step(sys_, state, 0)
         jumps: list[Jump] = []
         t_end = float(self.tk[-1])
         corners = self.tk[1:]
@@ -281,6 +283,8 @@ class _Constrained:
             rows.append(row)
             states.append(new)
             state = new
+            if on_step:
+                on_step(sys_, state, len(rows) - 1)
             if progress:
                 progress(state.t / t_end)
             at_corner = abs(t_corner - t_new) <= 1e-12 * t_end
@@ -305,11 +309,15 @@ class _Constrained:
                     base=base)
 
 
-def solve_constrained(case: Case, *, progress=None) -> Result:
-    """Run a cantilever or load-controlled case with the FEM (module docstring)."""
+def solve_constrained(case: Case, *, progress=None, on_step=None) -> Result:
+    """Run a cantilever or load-controlled case with the FEM (module docstring).
+
+    ``on_step(system, state, index)`` is called after every accepted step
+    (the VTK export), as in :func:`fem.solver.solve`.
+    """
     wall = time.perf_counter()
     c = _Constrained(case)
-    rows, states, jumps, n_rejected, broke = c.run(progress)
+    rows, states, jumps, n_rejected, broke = c.run(progress, on_step)
     arr = np.array(rows)
     t, h0, force, u0, hc, a = arr.T
     m = c.model

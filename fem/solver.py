@@ -115,7 +115,7 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     from fem.constraint import needs_constraint, solve_constrained
 
     if needs_constraint(case):
-        return solve_constrained(case, progress=progress)
+        return solve_constrained(case, progress=progress, on_step=on_step)
     wall = time.perf_counter()
     res = resolve(case)
     fem, z0 = case.fem, case.forces.z0

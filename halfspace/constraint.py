@@ -324,9 +324,9 @@ class ConstrainedStepper:
         m, z0 = self.model, self.model.z0
         lever = self.case.cantilever
         f = m.force_unit
-        base = None if lever is None else lever.base(before.ev.h0 * z0, before.ev.force * f)
-        return Jump(kind=kind, t=after.t * self.time_unit, h0=before.ev.h0 * z0,
-                    h0_end=after.ev.h0 * z0, force_before=before.ev.force * f,
+        base = None if lever is None else float(lever.base(before.ev.h0 * z0, before.ev.force * f))
+        return Jump(kind=kind, t=after.t * self.time_unit, h0=float(before.ev.h0 * z0),
+                    h0_end=float(after.ev.h0 * z0), force_before=before.ev.force * f,
                     force_after=after.ev.force * f, h_center_before=before.ev.gap[0] * z0,
                     h_center_after=after.ev.gap[0] * z0, base=base)
 
