@@ -146,3 +146,23 @@ def test_static_drive_with_a_cantilever():
 def test_picard_refuses_a_cantilever():
     with pytest.raises(CaseError, match=r"numerics\.method: 'picard' drives h0 only"):
         run(cantilever={"spring_constant": 0.1}, numerics={"method": "picard"})
+
+
+def test_output_folder_has_the_cantilever_columns_and_summary_fields(tmp_path):
+    import csv
+    import json
+
+    from vecontact.io import load_result, write_outputs
+
+    r = soft_spring()
+    write_outputs(r, tmp_path, plots=False)
+    with open(tmp_path / "trajectory.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert float(rows[-1]["base_m"]) == pytest.approx(r.base[-1], rel=1e-10)
+    assert float(rows[-1]["deflection_m"]) == pytest.approx(r.force[-1] / 0.1, rel=1e-10)
+    meta = json.loads((tmp_path / "summary.json").read_text())
+    assert meta["jumps"][0]["base_m"] == pytest.approx(r.jumps[0].base)
+    assert meta["contact_time_s"] > 0 and meta["contact_radius_at_pull_off_m"] > 0
+    assert meta["power_law_fit"] is None and meta["case"]["cantilever"] == {"spring_constant": 0.1}
+    back = load_result(tmp_path)
+    assert back.jumps[1].base == pytest.approx(r.jumps[1].base)
