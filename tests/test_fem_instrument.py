@@ -60,3 +60,12 @@ def test_fem_soft_cantilever_jumps_and_pull_off_match_halfspace():
     assert fe.jumps[1].base == pytest.approx(hs.jumps[1].base, rel=MODEL_DIFFERENCE)
     # base = h0 - F/k along the whole FEM trajectory
     assert fe.base == pytest.approx(fe.h0 - fe.force / k)
+
+
+def test_fem_static_drive_with_a_cantilever_jumps_in_where_the_halfspace_does():
+    hs, fe = both(drive=(("kind", "static"), ("start", 12e-9), ("turn", -3e-9)),
+                  cantilever=(("spring_constant", 0.1),))
+    assert [j.kind for j in fe.jumps] == [j.kind for j in hs.jumps] == ["in"]
+    # measured: base 6.0798 (FEM) vs 6.0840 nm (half-space): -0.07 %, the model difference
+    assert fe.jumps[0].base == pytest.approx(hs.jumps[0].base, rel=MODEL_DIFFERENCE)
+    assert fe.force.max() == pytest.approx(hs.force.max(), rel=0.02)
