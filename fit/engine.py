@@ -18,14 +18,7 @@ Starts. ``n_starts`` starting points: the case's values and
 them. Each start gets ``probe_nfev`` evaluations; the best is then run to
 convergence.
 
-Uncertainties. ``cov = s^2 (J^T J)^-1`` at the optimum with
-``s^2 = sum r^2 / (m - n)`` (the residual scales the covariance, so the
-weights need only be right relatively), computed through the SVD of J:
-directions with singular values below ``1e-6`` of the largest are not
-determined by the data at all and give sigma = inf. A parameter is
-*identified* when its relative sigma is below 30 % (ln-parameters;
-nuisance parameters: sigma below z0 for the contact offset, 5 % of the
-force range for the baseline) and it did not end at a bound.
+Uncertainties and identification: :mod:`fit.uncertainty`.
 """
 
 from __future__ import annotations
@@ -42,6 +35,7 @@ from fit.data import Curve
 from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
 from fit.residual import Bins, bin_curve
+from fit.uncertainty import identify, uncertainty
 from vecontact.case import Case
 from vecontact.errors import CaseError, SolverError
 
@@ -49,10 +43,6 @@ __all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves"]
 
 log = logging.getLogger(__name__)
 
-#: relative sigma (of ln-parameters) above which a parameter counts as not identified
-IDENTIFIED_REL_SIGMA = 0.3
-#: singular values of J below this fraction of the largest are undetermined directions
-SINGULAR_CUTOFF = 1e-6
 
 
 @dataclass(frozen=True)
@@ -141,7 +131,9 @@ def _contact_start(curve: Curve) -> float:
     return -float(h[above[0]] if above.size else h[np.argmin(f)])
 
 
-def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> list[Free]:
+def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings,
+                   bounds: dict[str, tuple[float, float] | None]) -> list[Free]:
+    """The nuisance parameters: starts from the data, default bounds unless given."""
     groups = [[i] for i in range(len(curves))] if settings.per_curve else [list(range(len(curves)))]
     span_f = max(float(np.ptp(np.concatenate([c.force for c in curves]))), 1e-30)
     span_h = max(float(np.ptp(np.concatenate([c.h0 for c in curves]))), 20 * case.forces.z0)
@@ -163,6 +155,11 @@ def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> li
             elif key == "data.force_slope":
                 s = span_f / span_h
                 out.append(Free(name, 0.0, -10 * s, 10 * s, log=False, scale=s, curve=curve))
+            given = bounds.get(key)
+            if given is not None:
+                f = out[-1]
+                start = min(max(f.start, given[0]), given[1])
+                out[-1] = Free(f.key, start, given[0], given[1], log=False, scale=f.scale, curve=f.curve)
     return out
 
 
@@ -184,7 +181,7 @@ class _Problem:
                             grid_coarsening=settings.grid_coarsening)
                 for c, d in enumerate(self.drives)
             ]
-            runner.n_runs += len(curves)
+            runner.n_runs += sum(bool(g) for g in self.grids)  # the calibration runs
         self._cache: dict[bytes, list[np.ndarray]] = {}
         self.failures: list[str] = []
 
@@ -292,27 +289,6 @@ def _starts(free: list[Free], n: int) -> list[np.ndarray]:
     return out
 
 
-def _uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
-    """Standard deviations and correlation of the fit variables (module docstring)."""
-    dof = max(len(res) - n_free, 1)
-    s2 = float(res @ res) / dof
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
-    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    cov = (vt.T * inv) @ vt * s2
-    var = np.diag(cov).copy()
-    # a parameter with any weight in an undetermined direction has no finite sigma
-    null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
-    var[null] = np.inf
-    sd = np.sqrt(np.maximum(var, 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd, sd)
-    corr[null, :] = np.nan
-    corr[:, null] = np.nan
-    np.fill_diagonal(corr, 1.0)
-    return sd, corr
-
-
 def _moving_min(force: np.ndarray, width: int = 5) -> float:
     if len(force) < width:
         return float(force.min())
@@ -345,7 +321,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         raise CaseError("DATA", "at least one curve is needed")
     extra = tuple(k for k in free if k.startswith("data.") and k not in settings.nuisance)
     settings = FitSettings(**{**settings.__dict__, "nuisance": settings.nuisance + extra})
-    params = physical_free(case, free) + _nuisance_free(curves, case, settings)
+    params = physical_free(case, free) + _nuisance_free(curves, case, settings, free)
     start_time = time.perf_counter()
     with ForwardRunner(settings.workers, coarse=settings.coarse) as runner:
         runner.on_run = progress
@@ -377,28 +353,13 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         models = problem.models(x)
         n_runs = runner.n_runs
     r = problem.residual(x)
-    sd_x, corr = _uncertainty(res.jac, r, len(x))
+    sd_x, corr = uncertainty(res.jac, r, len(x))
     value = np.array([float(f.from_x(xi)) for f, xi in zip(params, x, strict=True)])
     sigma = np.array([v * s if f.log else f.scale * s for f, v, s in zip(params, value, sd_x, strict=True)])
     span_f = float(np.ptp(np.concatenate([c.force for c in curves])))
     span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
-    identified, warnings = [], []
-    for f, xi, s, v, sx in zip(params, x, sigma, value, sd_x, strict=True):
-        at_bound = min(xi - f.x_bounds[0], f.x_bounds[1] - xi) < 1e-3
-        if f.log:
-            ok = sx < IDENTIFIED_REL_SIGMA
-            what = f"relative sigma {sx:.3g}" if math.isfinite(sx) else "sigma infinite"
-        elif f.base_key == "data.h0_offset":
-            ok, what = s < case.forces.z0, f"sigma {s:.3g} m vs z0 = {case.forces.z0:g} m"
-        elif f.base_key == "data.force_offset":
-            ok, what = s < 0.05 * span_f, f"sigma {s:.3g} N vs the force range {span_f:.3g} N"
-        else:
-            ok, what = s * span_h < 0.05 * span_f, f"sigma {s:.3g} N/m"
-        if at_bound:
-            warnings.append(f"{f.key} ended at its bound ({v:.4g}): not identified")
-        elif not ok:
-            warnings.append(f"{f.key} is not identified by the data ({what})")
-        identified.append(bool(ok and not at_bound))
+    identified, warnings = identify(params, x, sd_x, value, sigma, z0=case.forces.z0,
+                                    force_range=span_f, h0_range=span_h)
     pred = problem.predicted_bins(x, models)
     curve_fits = []
     for c, (curve, b, m, p) in enumerate(zip(curves, problem.bins, models, pred, strict=True)):

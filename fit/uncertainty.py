@@ -1,0 +1,71 @@
+"""Uncertainties of a least-squares fit and whether the data identify each parameter.
+
+``cov = s^2 (J^T J)^-1`` at the optimum with ``s^2 = sum r^2 / (m - n)``
+(the residual scales the covariance, so the weights need only be right
+relatively), computed through the SVD of J: directions with singular
+values below :data:`SINGULAR_CUTOFF` of the largest are not determined by
+the data at all and give sigma = inf to every parameter with weight in
+them. A parameter is *identified* when its relative sigma is below
+:data:`IDENTIFIED_REL_SIGMA` (ln-parameters; nuisance parameters: sigma
+below z0 for the contact offset, 5 % of the force range for the baseline)
+and it did not end at a bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fit.params import Free
+
+__all__ = ["IDENTIFIED_REL_SIGMA", "SINGULAR_CUTOFF", "identify", "uncertainty"]
+
+#: relative sigma (of ln-parameters) above which a parameter counts as not identified
+IDENTIFIED_REL_SIGMA = 0.3
+#: singular values of J below this fraction of the largest are undetermined directions
+SINGULAR_CUTOFF = 1e-6
+
+
+def uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
+    """Standard deviations and correlation of the fit variables (module docstring)."""
+    dof = max(len(res) - n_free, 1)
+    s2 = float(res @ res) / dof
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
+    cov = (vt.T * inv) @ vt * s2
+    var = np.diag(cov).copy()
+    # a parameter with any weight in an undetermined direction has no finite sigma
+    null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
+    var[null] = np.inf
+    sd = np.sqrt(np.maximum(var, 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    corr[null, :] = np.nan
+    corr[:, null] = np.nan
+    np.fill_diagonal(corr, 1.0)
+    return sd, corr
+
+
+def identify(params: list[Free], x: np.ndarray, sd_x: np.ndarray, value: np.ndarray, sigma: np.ndarray,
+             *, z0: float, force_range: float, h0_range: float) -> tuple[list[bool], list[str]]:
+    """``identified`` per parameter and a plain warning for each one that is not."""
+    identified, warnings = [], []
+    for f, xi, s, v, sx in zip(params, x, sigma, value, sd_x, strict=True):
+        at_bound = min(xi - f.x_bounds[0], f.x_bounds[1] - xi) < 1e-3
+        if f.log:
+            ok = sx < IDENTIFIED_REL_SIGMA
+            what = f"relative sigma {sx:.3g}" if math.isfinite(sx) else "sigma infinite"
+        elif f.base_key == "data.h0_offset":
+            ok, what = s < z0, f"sigma {s:.3g} m vs z0 = {z0:g} m"
+        elif f.base_key == "data.force_offset":
+            ok, what = s < 0.05 * force_range, f"sigma {s:.3g} N vs the force range {force_range:.3g} N"
+        else:
+            ok, what = s * h0_range < 0.05 * force_range, f"sigma {s:.3g} N/m"
+        if at_bound:
+            warnings.append(f"{f.key} ended at its bound ({v:.4g}): not identified")
+        elif not ok:
+            warnings.append(f"{f.key} is not identified by the data ({what})")
+        identified.append(bool(ok and not at_bound))
+    return identified, warnings
