@@ -112,9 +112,15 @@ class FitResult:
 
 
 def _baseline_start(curve: Curve) -> float:
-    """Median force of the 10 % of samples farthest from the sample."""
-    far = np.argsort(curve.h0)[-max(5, len(curve) // 10):]
-    return float(np.median(curve.force[far]))
+    """Median force of the 10 % of approach samples farthest from the sample.
+
+    The approach only: a retract far field can still hold adhesion
+    (tethers, a late jump out), an approach far field cannot.
+    """
+    appr = curve.segment == 0
+    f, h = curve.force[appr], curve.h0[appr]
+    far = np.argsort(h)[-max(5, len(h) // 10):]
+    return float(np.median(f[far]))
 
 
 def _contact_start(curve: Curve) -> float:
@@ -360,6 +366,14 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
     identified, warnings = identify(params, x, sd_x, value, sigma, z0=case.forces.z0,
                                     force_range=span_f, h0_range=span_h)
+    fitted = case_with(case, {params[i].key: value[i] for i in problem.physical})
+    for i, f in enumerate(params):
+        sls = fitted.material.sls_E_inf is not None
+        if f.key == "material.E_0" and sls and fitted.material.E_0 != value[i]:
+            # held at 1.001 E_inf (fit.params.case_with): report what the model used
+            value[i], identified[i] = fitted.material.E_0, False
+            warnings.append("material.E_0 fell to E_inf: the data show no relaxation at these "
+                            "speeds (an elastic body fits as well)")
     pred = problem.predicted_bins(x, models)
     curve_fits = []
     for c, (curve, b, m, p) in enumerate(zip(curves, problem.bins, models, pred, strict=True)):
@@ -376,7 +390,6 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
             rms=float(np.sqrt(np.mean((p - b.force) ** 2))),
         ))
     all_diff = np.concatenate([p - b.force for p, b in zip(pred, problem.bins, strict=True)])
-    fitted = case_with(case, {params[i].key: value[i] for i in problem.physical})
     return FitResult(
         case=fitted, free=params, value=value, sigma=sigma,
         identified=np.array(identified), correlation=corr,

@@ -61,9 +61,10 @@ class Free:
     start, lo, hi
         Start value and bounds, SI.
     log
-        Fitted as ln(value) (positive physical parameters).
+        Fitted as x = ln(value/start) (positive physical parameters).
     scale
-        Unit of the fit variable of a linear parameter (x = value/scale).
+        Unit of the fit variable of a linear parameter,
+        x = (value - start)/scale.
     curve
         Index of the curve a per-curve nuisance parameter belongs to.
     """
@@ -84,11 +85,15 @@ class Free:
     def is_nuisance(self) -> bool:
         return self.key.startswith("data.")
 
+    # x = 0 at the start: the optimizer's step tolerance is relative to |x|, so an
+    # uncentred x (ln 1e-19 = -44, or a contact offset of 1e5 z0) would stop it early
     def to_x(self, value: float | np.ndarray) -> np.ndarray:
-        return np.log(value) if self.log else np.asarray(value) / self.scale
+        if self.log:
+            return np.log(np.asarray(value) / self.start)
+        return (np.asarray(value) - self.start) / self.scale
 
     def from_x(self, x: float | np.ndarray) -> np.ndarray:
-        return np.exp(x) if self.log else np.asarray(x) * self.scale
+        return self.start * np.exp(x) if self.log else self.start + np.asarray(x) * self.scale
 
     @property
     def x_bounds(self) -> tuple[float, float]:

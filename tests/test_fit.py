@@ -141,3 +141,19 @@ def test_single_slow_curve_does_not_identify_tau():
     for key, true in (("material.E_inf", 1e9), ("forces.hamaker", 1e-19)):
         assert params[key]["identified"]
         assert params[key]["value"] == pytest.approx(true, rel=0.05)
+
+
+def test_uncertainty_linear_model_and_undetermined_direction():
+    """Against ordinary least squares; a column the data do not see gives sigma = inf."""
+    from fit.uncertainty import uncertainty
+
+    rng = np.random.default_rng(3)
+    x = np.linspace(0, 1, 50)
+    jac = np.column_stack([np.ones_like(x), x, np.zeros_like(x)])  # the third: no effect at all
+    res = 0.1 * rng.standard_normal(50)
+    sd, corr = uncertainty(jac, res, 3)
+    s2 = res @ res / (50 - 3)
+    expected = np.sqrt(np.diag(s2 * np.linalg.inv(jac[:, :2].T @ jac[:, :2])))
+    np.testing.assert_allclose(sd[:2], expected, rtol=1e-10)
+    assert np.isinf(sd[2]) and np.isnan(corr[0, 2]) and corr[2, 2] == 1.0
+    assert -1 < corr[0, 1] < 0  # intercept and slope of x in [0, 1] anticorrelate
