@@ -366,12 +366,12 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
     identified, warnings = identify(params, x, sd_x, value, sigma, z0=case.forces.z0,
                                     force_range=span_f, h0_range=span_h)
-    fitted = case_with(case, {params[i].key: value[i] for i in problem.physical})
+    fitted_case = case_with(case, {params[i].key: value[i] for i in problem.physical})
+    material = fitted_case.material
     for i, f in enumerate(params):
-        sls = fitted.material.sls_E_inf is not None
-        if f.key == "material.E_0" and sls and fitted.material.E_0 != value[i]:
+        if f.key == "material.E_0" and material.sls_E_inf is not None and material.E_0 != value[i]:
             # held at 1.001 E_inf (fit.params.case_with): report what the model used
-            value[i], identified[i] = fitted.material.E_0, False
+            value[i], identified[i] = material.E_0, False
             warnings.append("material.E_0 fell to E_inf: the data show no relaxation at these "
                             "speeds (an elastic body fits as well)")
     pred = problem.predicted_bins(x, models)
@@ -391,7 +391,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         ))
     all_diff = np.concatenate([p - b.force for p, b in zip(pred, problem.bins, strict=True)])
     return FitResult(
-        case=fitted, free=params, value=value, sigma=sigma,
+        case=fitted_case, free=params, value=value, sigma=sigma,
         identified=np.array(identified), correlation=corr,
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
         wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),
