@@ -190,6 +190,7 @@ class _Problem:
             runner.n_runs += sum(bool(g) for g in self.grids)  # the calibration runs
         self._cache: dict[bytes, list[np.ndarray]] = {}
         self.failures: list[str] = []
+        self._jac_cache: dict[bytes, np.ndarray] = {}
 
     # -- parameters -----------------------------------------------------------
     def case_at(self, x: np.ndarray) -> Case:
@@ -238,6 +239,12 @@ class _Problem:
         return np.concatenate([(p - b.force) / b.sigma for p, b in zip(pred, self.bins, strict=True)])
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
+        key = np.asarray(x, float).tobytes()
+        if key not in self._jac_cache:  # the best start's last Jacobian is asked for again
+            self._jac_cache = {key: self._jacobian(x)}
+        return self._jac_cache[key].copy()
+
+    def _jacobian(self, x: np.ndarray) -> np.ndarray:
         r0 = self.residual(x)
         jac = np.zeros((len(r0), len(x)))
         sizes = np.cumsum([0] + [len(b.count) for b in self.bins])
