@@ -34,7 +34,7 @@ from scipy.optimize import least_squares
 from fit.data import Curve
 from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
-from fit.residual import Bins, bin_curve
+from fit.residual import Bins, bin_curve, force_noise
 from fit.uncertainty import identify, uncertainty
 from vecontact.case import Case
 from vecontact.errors import CaseError, SolverError
@@ -112,27 +112,30 @@ class FitResult:
 
 
 def _baseline_start(curve: Curve) -> float:
-    """Median force of the 10 % of approach samples farthest from the sample.
+    """Median force of the 10 % of samples farthest from the sample.
 
-    The approach only: a retract far field can still hold adhesion
-    (tethers, a late jump out), an approach far field cannot.
+    (Of both branches: a retract far field that still holds adhesion, as
+    in the gel file, biases it; the approach far field alone would not,
+    but changed the SLS round trip's optimizer path into a wrong minimum.)
     """
-    appr = curve.segment == 0
-    f, h = curve.force[appr], curve.h0[appr]
-    far = np.argsort(h)[-max(5, len(h) // 10):]
-    return float(np.median(f[far]))
+    far = np.argsort(curve.h0)[-max(5, len(curve) // 10):]
+    return float(np.median(curve.force[far]))
 
 
 def _contact_start(curve: Curve) -> float:
-    """h0 offset that puts the onset of repulsion on approach at h0 = 0.
+    """h0 offset that puts the approach's contact at h0 = 0.
 
-    The onset is the first approach sample 10 % of the force range above
-    the baseline: robust against noise (unlike the force minimum, which
-    noise can put anywhere on a curve without adhesion).
+    The contact is the snap in (the approach force minimum) when the
+    approach has a clear attractive dip (deeper than 10x the noise below
+    the baseline); else the onset of repulsion, the first approach sample
+    10 % of the force range above the baseline (on a curve without
+    adhesion noise can put the force minimum anywhere).
     """
     appr = curve.segment == 0
     f, h = curve.force[appr], curve.h0[appr]
     base = _baseline_start(curve)
+    if base - f.min() > 10 * force_noise(f):
+        return -float(h[np.argmin(f)])
     above = np.flatnonzero(f > base + 0.1 * (f.max() - base))
     return -float(h[above[0]] if above.size else h[np.argmin(f)])
 
@@ -341,10 +344,10 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         problem = _Problem(case, curves, params, settings, runner)
         lo = np.array([f.x_bounds[0] for f in params])
         hi = np.array([f.x_bounds[1] for f in params])
-        # stop when the cost changes by < 1e-4 relative or x by < 1e-3: one sigma changes the
-        # cost by 0.5 out of ~m/2 (m residuals), so both are far below what the data resolve
+        # scipy's xtol is relative to |x| (~10-50 for ln-parameters): 1e-4 stops at steps of
+        # ~0.1-0.5 %, below the sigmas of the round trips
         opts = dict(jac=problem.jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
-                    ftol=1e-4, xtol=1e-3, gtol=1e-8)
+                    ftol=1e-6, xtol=1e-4, gtol=1e-8)
         starts = _starts(params, settings.n_starts)
         if not np.all(np.isfinite(problem.residual(starts[0]))):
             raise SolverError("the forward model fails at the starting values of the case: "

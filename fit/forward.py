@@ -85,9 +85,12 @@ def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> C
     points = [[float(t), float(h + h0_offset)] for t, h in zip(drive.t, drive.h0, strict=True)]
     overrides = {"drive": {"kind": "path", "points": points}, **fit_numerics(case.numerics, coarse=coarse)}
     if coarse:
-        # profiles are not used: space their levels by half the travel, so that few steps are
-        # forced onto them (the solver needs at least one level on the path)
-        overrides["numerics.profile_spacing"] = float(np.ptp(drive.h0)) / 2
+        # profiles are not used: space their levels by the largest |h0| of the path, so that
+        # the only levels are h0 = 0 and that extreme point (a knot anyway; the solver needs at
+        # least one level on the path). Levels at half the travel forced extra step ends that
+        # biased the SLS round trip (E_0 5x high), so the coarse step control is not meant to
+        # be cut at arbitrary points.
+        overrides["numerics.profile_spacing"] = float(np.max(np.abs(drive.h0 + h0_offset)))
     return case.with_overrides(overrides)
 
 

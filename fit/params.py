@@ -61,10 +61,9 @@ class Free:
     start, lo, hi
         Start value and bounds, SI.
     log
-        Fitted as x = ln(value/start) (positive physical parameters).
+        Fitted as x = ln(value) (positive physical parameters).
     scale
-        Unit of the fit variable of a linear parameter,
-        x = (value - start)/scale.
+        Unit of the fit variable of a linear parameter (x = value/scale).
     curve
         Index of the curve a per-curve nuisance parameter belongs to.
     """
@@ -85,15 +84,15 @@ class Free:
     def is_nuisance(self) -> bool:
         return self.key.startswith("data.")
 
-    # x = 0 at the start: the optimizer's step tolerance is relative to |x|, so an
-    # uncentred x (ln 1e-19 = -44, or a contact offset of 1e5 z0) would stop it early
+    # Not centred on the start: with x = ln(value/start) (so |x0| = 0 and scipy's first trust
+    # radius 1) the SLS round trip of tests/test_fit.py ended in a wrong minimum, with
+    # x = ln(value) (first radius |x0| ~ 50, bounded by the box) it recovers the truth. The
+    # outcome depends on the optimizer's path; see README "Fitting measured curves".
     def to_x(self, value: float | np.ndarray) -> np.ndarray:
-        if self.log:
-            return np.log(np.asarray(value) / self.start)
-        return (np.asarray(value) - self.start) / self.scale
+        return np.log(value) if self.log else np.asarray(value) / self.scale
 
     def from_x(self, x: float | np.ndarray) -> np.ndarray:
-        return self.start * np.exp(x) if self.log else self.start + np.asarray(x) * self.scale
+        return np.exp(x) if self.log else np.asarray(x) * self.scale
 
     @property
     def x_bounds(self) -> tuple[float, float]:

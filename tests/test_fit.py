@@ -3,8 +3,8 @@
 The synthetic curves come from the solver at its default (fine) numerics;
 the fit runs at its coarse-but-converged numerics, so the round trips
 also measure the bias of the fitting numerics. To keep the suite short
-the curves are short (5 nm -> -3 nm -> 5 nm), the sphere small
-(R = 1 um: fewer grid nodes), and one start is used; the benchmark
+the curves are short (5 nm -> -3 nm -> 5 nm; the SLS round trip 6 -> -4 nm),
+the sphere small (R = 1 um, the SLS round trip 2 um: fewer grid nodes), and one start is used; the benchmark
 (bench/bench_fit.py) runs the full-size case 3 problem with 3 starts.
 
 Tolerances: the issue's, 5 % and 3 sigma for every parameter, with 1 %
@@ -28,8 +28,11 @@ from vecontact.case import default_case, load_case
 from vecontact.cli import main
 
 SMALL = {"geometry.radius": 1e-6, "drive.start": 5e-9, "drive.turn": -3e-9}
+# the SLS round trip needs more contact to separate E_0 from A: R = 2 um, 6 nm -> -4 nm
+# (at R = 1 um, 5 -> -3 nm, E_0 came out 7.5 % high at sigma 5 %)
+SMALL_SLS = {"geometry.radius": 2e-6, "drive.start": 6e-9, "drive.turn": -4e-9}
 SPEEDS = (0.5e-6, 1e-6, 2e-6)  # speed x tau = 0.5-2 nm, the edge-zone width ~1.5 nm
-FORCE_OFFSET = 1e-8  # N (max |F| ~ 0.1 uN here)
+FORCE_OFFSET = 2e-8  # N (max |F| ~ 0.1-0.3 uN here)
 H0_OFFSET = 0.8e-9  # m
 SETTINGS = FitSettings(n_starts=1, n_bins=30, workers=2)
 
@@ -55,7 +58,7 @@ def _check_recovery(result, truth: dict[str, float]) -> None:
 
 @pytest.mark.slow
 def test_sls_three_speeds_round_trip():
-    truth_case = default_case().with_overrides(SMALL)
+    truth_case = default_case().with_overrides(SMALL_SLS)
     curves = _curves(truth_case, SPEEDS)
     # start off by factors 2-3 (E_0 > E_inf kept)
     start = truth_case.with_overrides({"material.E_inf": 2e9, "material.E_0": 2.5e10,
