@@ -111,15 +111,17 @@ class FitResult:
         }
 
 
-def _baseline_start(curve: Curve) -> float:
+def _baseline_start(curve: Curve, *, approach_only: bool = False) -> float:
     """Median force of the 10 % of samples farthest from the sample.
 
-    (Of both branches: a retract far field that still holds adhesion, as
-    in the gel file, biases it; the approach far field alone would not,
-    but changed the SLS round trip's optimizer path into a wrong minimum.)
+    Both branches for the start of the force offset (the approach alone
+    changed the SLS round trip's optimizer path into a wrong minimum);
+    the approach only for finding the contact, where a retract far field
+    that still holds adhesion (the gel file) would hide the onset.
     """
-    far = np.argsort(curve.h0)[-max(5, len(curve) // 10):]
-    return float(np.median(curve.force[far]))
+    m = curve.segment == 0 if approach_only else np.ones(len(curve), bool)
+    far = np.argsort(curve.h0[m])[-max(5, len(curve) // 10):]
+    return float(np.median(curve.force[m][far]))
 
 
 def _contact_start(curve: Curve) -> float:
@@ -133,7 +135,7 @@ def _contact_start(curve: Curve) -> float:
     """
     appr = curve.segment == 0
     f, h = curve.force[appr], curve.h0[appr]
-    base = _baseline_start(curve)
+    base = _baseline_start(curve, approach_only=True)
     if base - f.min() > 10 * force_noise(f):
         return -float(h[np.argmin(f)])
     above = np.flatnonzero(f > base + 0.1 * (f.max() - base))
