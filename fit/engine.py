@@ -120,23 +120,32 @@ def _baseline_start(curve: Curve, *, approach_only: bool = False) -> float:
     that still holds adhesion (the gel file) would hide the onset.
     """
     m = curve.segment == 0 if approach_only else np.ones(len(curve), bool)
-    far = np.argsort(curve.h0[m])[-max(5, len(curve) // 10):]
+    far = np.argsort(curve.h0[m])[-max(5, int(m.sum()) // 10):]
     return float(np.median(curve.force[m][far]))
+
+
+def _offset_start(curve: Curve) -> float:
+    """Start of the force offset: the both-branch far field, or the approach's alone when
+    the retract far field differs from it by more than 10x the noise (adhesion or tethers
+    reaching to the end of the retract, as in the gel file)."""
+    both, appr = _baseline_start(curve), _baseline_start(curve, approach_only=True)
+    return appr if abs(both - appr) > 10 * force_noise(curve.force) else both
 
 
 def _contact_start(curve: Curve) -> float:
     """h0 offset that puts the approach's contact at h0 = 0.
 
     The contact is the snap in (the approach force minimum) when the
-    approach has a clear attractive dip (deeper than 10x the noise below
-    the baseline); else the onset of repulsion, the first approach sample
+    approach has a clear attractive dip (deeper than 10x the noise and 5 %
+    of the force range below the baseline, so that drift of a quiet far
+    field does not count); else the onset of repulsion, the first approach sample
     10 % of the force range above the baseline (on a curve without
     adhesion noise can put the force minimum anywhere).
     """
     appr = curve.segment == 0
     f, h = curve.force[appr], curve.h0[appr]
     base = _baseline_start(curve, approach_only=True)
-    if base - f.min() > 10 * force_noise(f):
+    if base - f.min() > max(10 * force_noise(f), 0.05 * (f.max() - base)):
         return -float(h[np.argmin(f)])
     above = np.flatnonzero(f > base + 0.1 * (f.max() - base))
     return -float(h[above[0]] if above.size else h[np.argmin(f)])
@@ -156,7 +165,7 @@ def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings,
             name = key if not settings.per_curve else f"{key}[{g[0]}]"
             curve = g[0] if settings.per_curve else None
             if key == "data.force_offset":
-                start = float(np.mean([_baseline_start(curves[i]) for i in g]))
+                start = float(np.mean([_offset_start(curves[i]) for i in g]))
                 out.append(Free(name, start, start - 2 * span_f, start + 2 * span_f, log=False,
                                 scale=span_f, curve=curve))
             elif key == "data.h0_offset":
