@@ -18,14 +18,7 @@ Starts. ``n_starts`` starting points: the case's values and
 them. Each start gets ``probe_nfev`` evaluations; the best is then run to
 convergence.
 
-Uncertainties. ``cov = s^2 (J^T J)^-1`` at the optimum with
-``s^2 = sum r^2 / (m - n)`` (the residual scales the covariance, so the
-weights need only be right relatively), computed through the SVD of J:
-directions with singular values below ``1e-6`` of the largest are not
-determined by the data at all and give sigma = inf. A parameter is
-*identified* when its relative sigma is below 30 % (ln-parameters;
-nuisance parameters: sigma below z0 for the contact offset, 5 % of the
-force range for the baseline) and it did not end at a bound.
+Uncertainties and identification: :mod:`fit.uncertainty`.
 """
 
 from __future__ import annotations
@@ -41,7 +34,8 @@ from scipy.optimize import least_squares
 from fit.data import Curve
 from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
-from fit.residual import Bins, bin_curve
+from fit.residual import Bins, bin_curve, force_noise
+from fit.uncertainty import identify, uncertainty
 from vecontact.case import Case
 from vecontact.errors import CaseError, SolverError
 
@@ -49,10 +43,6 @@ __all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves"]
 
 log = logging.getLogger(__name__)
 
-#: relative sigma (of ln-parameters) above which a parameter counts as not identified
-IDENTIFIED_REL_SIGMA = 0.3
-#: singular values of J below this fraction of the largest are undetermined directions
-SINGULAR_CUTOFF = 1e-6
 
 
 @dataclass(frozen=True)
@@ -121,27 +111,49 @@ class FitResult:
         }
 
 
-def _baseline_start(curve: Curve) -> float:
-    """Median force of the 10 % of samples farthest from the sample."""
-    far = np.argsort(curve.h0)[-max(5, len(curve) // 10):]
-    return float(np.median(curve.force[far]))
+def _baseline_start(curve: Curve, *, approach_only: bool = False) -> float:
+    """Median force of the 10 % of samples farthest from the sample.
+
+    Both branches for the start of the force offset (the approach alone
+    changed the SLS round trip's optimizer path into a wrong minimum);
+    the approach only for finding the contact, where a retract far field
+    that still holds adhesion (the gel file) would hide the onset.
+    """
+    m = curve.segment == 0 if approach_only else np.ones(len(curve), bool)
+    far = np.argsort(curve.h0[m])[-max(5, int(m.sum()) // 10):]
+    return float(np.median(curve.force[m][far]))
+
+
+def _offset_start(curve: Curve) -> float:
+    """Start of the force offset: the both-branch far field, or the approach's alone when
+    the retract far field differs from it by more than 10x the noise (adhesion or tethers
+    reaching to the end of the retract, as in the gel file)."""
+    both, appr = _baseline_start(curve), _baseline_start(curve, approach_only=True)
+    return appr if abs(both - appr) > 10 * force_noise(curve.force) else both
 
 
 def _contact_start(curve: Curve) -> float:
-    """h0 offset that puts the onset of repulsion on approach at h0 = 0.
+    """h0 offset that puts the approach's contact at h0 = 0.
 
-    The onset is the first approach sample 10 % of the force range above
-    the baseline: robust against noise (unlike the force minimum, which
-    noise can put anywhere on a curve without adhesion).
+    The contact is the snap in (the approach force minimum) when the
+    approach has a clear attractive dip (deeper than 10x the noise and 5 %
+    of the force range below the baseline, so that drift of a quiet far
+    field does not count); else the onset of repulsion, the first approach sample
+    10 % of the force range above the baseline (on a curve without
+    adhesion noise can put the force minimum anywhere).
     """
     appr = curve.segment == 0
     f, h = curve.force[appr], curve.h0[appr]
-    base = _baseline_start(curve)
+    base = _baseline_start(curve, approach_only=True)
+    if base - f.min() > max(10 * force_noise(f), 0.05 * (f.max() - base)):
+        return -float(h[np.argmin(f)])
     above = np.flatnonzero(f > base + 0.1 * (f.max() - base))
     return -float(h[above[0]] if above.size else h[np.argmin(f)])
 
 
-def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> list[Free]:
+def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings,
+                   bounds: dict[str, tuple[float, float] | None]) -> list[Free]:
+    """The nuisance parameters: starts from the data, default bounds unless given."""
     groups = [[i] for i in range(len(curves))] if settings.per_curve else [list(range(len(curves)))]
     span_f = max(float(np.ptp(np.concatenate([c.force for c in curves]))), 1e-30)
     span_h = max(float(np.ptp(np.concatenate([c.h0 for c in curves]))), 20 * case.forces.z0)
@@ -153,7 +165,7 @@ def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> li
             name = key if not settings.per_curve else f"{key}[{g[0]}]"
             curve = g[0] if settings.per_curve else None
             if key == "data.force_offset":
-                start = float(np.mean([_baseline_start(curves[i]) for i in g]))
+                start = float(np.mean([_offset_start(curves[i]) for i in g]))
                 out.append(Free(name, start, start - 2 * span_f, start + 2 * span_f, log=False,
                                 scale=span_f, curve=curve))
             elif key == "data.h0_offset":
@@ -163,6 +175,11 @@ def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings) -> li
             elif key == "data.force_slope":
                 s = span_f / span_h
                 out.append(Free(name, 0.0, -10 * s, 10 * s, log=False, scale=s, curve=curve))
+            given = bounds.get(key)
+            if given is not None:
+                f = out[-1]
+                start = min(max(f.start, given[0]), given[1])
+                out[-1] = Free(f.key, start, given[0], given[1], log=False, scale=f.scale, curve=f.curve)
     return out
 
 
@@ -184,9 +201,10 @@ class _Problem:
                             grid_coarsening=settings.grid_coarsening)
                 for c, d in enumerate(self.drives)
             ]
-            runner.n_runs += len(curves)
+            runner.n_runs += sum(bool(g) for g in self.grids)  # the calibration runs
         self._cache: dict[bytes, list[np.ndarray]] = {}
         self.failures: list[str] = []
+        self._jac_cache: dict[bytes, np.ndarray] = {}
 
     # -- parameters -----------------------------------------------------------
     def case_at(self, x: np.ndarray) -> Case:
@@ -235,6 +253,12 @@ class _Problem:
         return np.concatenate([(p - b.force) / b.sigma for p, b in zip(pred, self.bins, strict=True)])
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
+        key = np.asarray(x, float).tobytes()
+        if key not in self._jac_cache:  # the best start's last Jacobian is asked for again
+            self._jac_cache = {key: self._jacobian(x)}
+        return self._jac_cache[key].copy()
+
+    def _jacobian(self, x: np.ndarray) -> np.ndarray:
         r0 = self.residual(x)
         jac = np.zeros((len(r0), len(x)))
         sizes = np.cumsum([0] + [len(b.count) for b in self.bins])
@@ -292,27 +316,6 @@ def _starts(free: list[Free], n: int) -> list[np.ndarray]:
     return out
 
 
-def _uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
-    """Standard deviations and correlation of the fit variables (module docstring)."""
-    dof = max(len(res) - n_free, 1)
-    s2 = float(res @ res) / dof
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
-    inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    cov = (vt.T * inv) @ vt * s2
-    var = np.diag(cov).copy()
-    # a parameter with any weight in an undetermined direction has no finite sigma
-    null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
-    var[null] = np.inf
-    sd = np.sqrt(np.maximum(var, 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd, sd)
-    corr[null, :] = np.nan
-    corr[:, null] = np.nan
-    np.fill_diagonal(corr, 1.0)
-    return sd, corr
-
-
 def _moving_min(force: np.ndarray, width: int = 5) -> float:
     if len(force) < width:
         return float(force.min())
@@ -345,17 +348,17 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         raise CaseError("DATA", "at least one curve is needed")
     extra = tuple(k for k in free if k.startswith("data.") and k not in settings.nuisance)
     settings = FitSettings(**{**settings.__dict__, "nuisance": settings.nuisance + extra})
-    params = physical_free(case, free) + _nuisance_free(curves, case, settings)
+    params = physical_free(case, free) + _nuisance_free(curves, case, settings, free)
     start_time = time.perf_counter()
     with ForwardRunner(settings.workers, coarse=settings.coarse) as runner:
         runner.on_run = progress
         problem = _Problem(case, curves, params, settings, runner)
         lo = np.array([f.x_bounds[0] for f in params])
         hi = np.array([f.x_bounds[1] for f in params])
-        # stop when the cost changes by < 1e-4 relative or x by < 1e-3: one sigma changes the
-        # cost by 0.5 out of ~m/2 (m residuals), so both are far below what the data resolve
+        # scipy's xtol is relative to |x| (~10-50 for ln-parameters): 1e-4 stops at steps of
+        # ~0.1-0.5 %, below the sigmas of the round trips
         opts = dict(jac=problem.jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
-                    ftol=1e-4, xtol=1e-3, gtol=1e-8)
+                    ftol=1e-6, xtol=1e-4, gtol=1e-8)
         starts = _starts(params, settings.n_starts)
         if not np.all(np.isfinite(problem.residual(starts[0]))):
             raise SolverError("the forward model fails at the starting values of the case: "
@@ -377,28 +380,21 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         models = problem.models(x)
         n_runs = runner.n_runs
     r = problem.residual(x)
-    sd_x, corr = _uncertainty(res.jac, r, len(x))
+    sd_x, corr = uncertainty(res.jac, r, len(x))
     value = np.array([float(f.from_x(xi)) for f, xi in zip(params, x, strict=True)])
     sigma = np.array([v * s if f.log else f.scale * s for f, v, s in zip(params, value, sd_x, strict=True)])
     span_f = float(np.ptp(np.concatenate([c.force for c in curves])))
     span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
-    identified, warnings = [], []
-    for f, xi, s, v, sx in zip(params, x, sigma, value, sd_x, strict=True):
-        at_bound = min(xi - f.x_bounds[0], f.x_bounds[1] - xi) < 1e-3
-        if f.log:
-            ok = sx < IDENTIFIED_REL_SIGMA
-            what = f"relative sigma {sx:.3g}" if math.isfinite(sx) else "sigma infinite"
-        elif f.base_key == "data.h0_offset":
-            ok, what = s < case.forces.z0, f"sigma {s:.3g} m vs z0 = {case.forces.z0:g} m"
-        elif f.base_key == "data.force_offset":
-            ok, what = s < 0.05 * span_f, f"sigma {s:.3g} N vs the force range {span_f:.3g} N"
-        else:
-            ok, what = s * span_h < 0.05 * span_f, f"sigma {s:.3g} N/m"
-        if at_bound:
-            warnings.append(f"{f.key} ended at its bound ({v:.4g}): not identified")
-        elif not ok:
-            warnings.append(f"{f.key} is not identified by the data ({what})")
-        identified.append(bool(ok and not at_bound))
+    identified, warnings = identify(params, x, sd_x, value, sigma, z0=case.forces.z0,
+                                    force_range=span_f, h0_range=span_h)
+    fitted_case = case_with(case, {params[i].key: value[i] for i in problem.physical})
+    material = fitted_case.material
+    for i, f in enumerate(params):
+        if f.key == "material.E_0" and material.sls_E_inf is not None and material.E_0 != value[i]:
+            # held at 1.001 E_inf (fit.params.case_with): report what the model used
+            value[i], identified[i] = material.E_0, False
+            warnings.append("material.E_0 fell to E_inf: the data show no relaxation at these "
+                            "speeds (an elastic body fits as well)")
     pred = problem.predicted_bins(x, models)
     curve_fits = []
     for c, (curve, b, m, p) in enumerate(zip(curves, problem.bins, models, pred, strict=True)):
@@ -415,9 +411,8 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
             rms=float(np.sqrt(np.mean((p - b.force) ** 2))),
         ))
     all_diff = np.concatenate([p - b.force for p, b in zip(pred, problem.bins, strict=True)])
-    fitted = case_with(case, {params[i].key: value[i] for i in problem.physical})
     return FitResult(
-        case=fitted, free=params, value=value, sigma=sigma,
+        case=fitted_case, free=params, value=value, sigma=sigma,
         identified=np.array(identified), correlation=corr,
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
         wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),

@@ -61,7 +61,7 @@ class Free:
     start, lo, hi
         Start value and bounds, SI.
     log
-        Fitted as ln(value) (positive physical parameters).
+        Fitted as x = ln(value) (positive physical parameters).
     scale
         Unit of the fit variable of a linear parameter (x = value/scale).
     curve
@@ -84,6 +84,10 @@ class Free:
     def is_nuisance(self) -> bool:
         return self.key.startswith("data.")
 
+    # Not centred on the start: with x = ln(value/start) (so |x0| = 0 and scipy's first trust
+    # radius 1) the SLS round trip of tests/test_fit.py ended in a wrong minimum, with
+    # x = ln(value) (first radius |x0| ~ 50, bounded by the box) it recovers the truth. The
+    # outcome depends on the optimizer's path; see README "Fitting measured curves".
     def to_x(self, value: float | np.ndarray) -> np.ndarray:
         return np.log(value) if self.log else np.asarray(value) / self.scale
 
