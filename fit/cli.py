@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from vecontact.cli import add_output_argument
 from vecontact.errors import CaseError
 
 __all__ = ["register"]
@@ -85,7 +86,7 @@ def register(subparsers) -> None:
                    "data.force_offset and data.h0_offset are always free unless --fix")
     p.add_argument("--fix", action="append", default=[], metavar="KEY,...",
                    help="hold nuisance keys (data.force_offset, data.h0_offset) at their estimate")
-    p.add_argument("--out", default="vecontact-out", help="output folder (default: %(default)s)")
+    add_output_argument(p, default="vecontact-out")
     p.add_argument("--starts", type=int, default=3, help="starting points (default: %(default)s)")
     p.add_argument("--workers", type=int, help="forward-run processes (default: min(2, CPUs))")
     p.add_argument("--bins", type=int, default=40, help="resampled points per segment (default: 40)")

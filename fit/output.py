@@ -17,14 +17,14 @@ from pathlib import Path
 
 from fit.engine import CurveFit, FitResult
 from vecontact import __version__
-from vecontact.io import _jsonable, write_atomic_text
+from vecontact.io import jsonable, write_atomic_text
 
 __all__ = ["case_toml", "fit_dict", "plot_curve", "write_fit"]
 
 
 def fit_dict(result: FitResult, settings: dict | None = None) -> dict:
     """Everything ``fit.json`` holds."""
-    return _jsonable({
+    return jsonable({
         "vecontact_version": __version__,
         "parameters": result.parameters(),
         "correlation": {"keys": [f.key for f in result.free], "matrix": result.correlation},
@@ -37,7 +37,7 @@ def fit_dict(result: FitResult, settings: dict | None = None) -> dict:
         "starts": result.starts,
         "optimizer": result.optimizer,
         "settings": settings or {},
-        "fitted_case": _jsonable(result.case.to_dict(), inf="inf"),
+        "fitted_case": jsonable(result.case.to_dict(), inf="inf"),
     })
 
 
@@ -70,18 +70,15 @@ def case_toml(case_dict: dict, header: str = "") -> str:
 
 def plot_curve(fit: CurveFit, path: Path, title: str) -> None:
     """Data and fit (approach and retract) with the residuals beneath."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vecontact.plots import new_figure
 
     c, b = fit.curve, fit.bins
     h0 = (c.h0 + fit.h0_offset) * 1e9  # the fitted separation axis, nm
     hb = (b.h0 + fit.h0_offset) * 1e9
     data = c.force - fit.baseline_raw
     base_bins = b.mean(fit.baseline_raw)
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, height_ratios=(3, 1),
-                                  constrained_layout=True)
+    fig, (ax, axr) = new_figure((7, 6), nrows=2, ncols=1, sharex=True, height_ratios=(3, 1))
+    fig.set_layout_engine("constrained")
     colors = ["tab:blue", "tab:green", "tab:red", "tab:purple"]
     last = c.n_segments - 1
     for s in range(c.n_segments):
@@ -105,7 +102,6 @@ def plot_curve(fit: CurveFit, path: Path, title: str) -> None:
     axr.grid(True, alpha=0.3)
     tmp = path.with_name(f".{path.name}.tmp")
     fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
     os.replace(tmp, path)
 
 

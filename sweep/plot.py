@@ -98,10 +98,7 @@ def _panel(ax, metric: str, scale: float, ylabel: str, x_key: str, series_keys: 
 
 def plot_sweep(out_dir: str | Path) -> list[Path]:
     """Draw the standard views into ``out_dir``; return the PNG paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from vecontact.plots import new_figure
 
     out = Path(out_dir)
     keys, rows = load_rows(out)
@@ -123,14 +120,14 @@ def plot_sweep(out_dir: str | Path) -> list[Path]:
                             ("max_contact_radius_m", 1e9, "max contact radius (nm)")),
     }
     for name, panels in views.items():
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+        fig, axes = new_figure((11, 4.2), nrows=1, ncols=2)
+        fig.set_layout_engine("constrained")
         for ax, (metric, scale, ylabel) in zip(axes, panels, strict=True):
             _panel(ax, metric, scale, ylabel, x_key, series_keys, ok, log_x)
         axes[0].legend(fontsize=7)
         fig.suptitle(f"sweep: {len(ok)} cases{note}")
         tmp = out / f".sweep.{name}"
         fig.savefig(tmp, dpi=120, format="png")
-        plt.close(fig)
         os.replace(tmp, out / name)
         paths.append(out / name)
     return paths

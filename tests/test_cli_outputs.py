@@ -121,3 +121,12 @@ def test_run_into_an_existing_file_fails_fast_without_traceback(tmp_path):
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert "--out" in proc.stderr and "is a file" in proc.stderr
     assert target.read_text() == "keep me"
+
+
+def test_fit_out_is_checked_before_the_data_are_read(tmp_path, capsys):
+    # neither the case nor the data file exist: the output check comes first
+    a_file = tmp_path / "a-file"
+    a_file.write_text("not a folder")
+    assert main(["fit", str(tmp_path / "case.toml"), str(tmp_path / "curve.csv"), "--out", str(a_file)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vecontact: error: --out: ") and "is a file, not a folder" in err, err

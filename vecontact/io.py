@@ -26,7 +26,9 @@ from vecontact.errors import CaseError
 from vecontact.observables import summary
 from vecontact.result import TRAJECTORY_FIELDS, Jump, Profiles, Result
 
-__all__ = ["check_output_path", "load_result", "summary_dict", "write_outputs", "write_atomic_text"]
+__all__ = [
+    "check_output_path", "jsonable", "load_result", "summary_dict", "write_outputs", "write_atomic_text",
+]
 
 PROFILE_UNITS = {
     "r": "m",
@@ -52,16 +54,16 @@ OWNED_FILES = (
 )
 
 
-def _jsonable(x: Any, *, inf: Any = None) -> Any:
+def jsonable(x: Any, *, inf: Any = None) -> Any:
     """Strict-JSON data: NaN -> null, +-inf -> ``inf`` (default null)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v, inf=inf) for k, v in x.items()}
+        return {str(k): jsonable(v, inf=inf) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v, inf=inf) for v in x]
+        return [jsonable(v, inf=inf) for v in x]
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist(), inf=inf)
+        return jsonable(x.tolist(), inf=inf)
     if isinstance(x, np.generic):
-        return _jsonable(x.item(), inf=inf)
+        return jsonable(x.item(), inf=inf)
     if isinstance(x, float) and not math.isfinite(x):
         if math.isnan(x) or inf is None:
             return None
@@ -74,14 +76,14 @@ def summary_dict(result: Result) -> dict[str, Any]:
     diag = {
         k: v for k, v in result.diagnostics.items() if not isinstance(v, np.ndarray)
     }
-    return _jsonable(
+    return jsonable(
         {
             "vecontact_version": __version__,
             "solver": result.solver,
             "method": result.method,
             "settings": result.settings,
             # JSON has no infinity: a flat (radius_2 = inf) is written "inf"
-            "case": _jsonable(result.case.to_dict(), inf="inf"),
+            "case": jsonable(result.case.to_dict(), inf="inf"),
             **summary(result),
             "diagnostics": diag,
         }
