@@ -31,9 +31,10 @@ from halfspace.equilibrium import (
     lu_solve,
     max_step_fraction,
     newton,
+    u_on,
 )
 
-__all__ = ["CurvePoint", "land", "trace"]
+__all__ = ["CurvePoint", "between", "land", "trace"]
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,9 @@ def _correct(problem, u_pred, h_pred, t_u, t_h, lu, *, tol, max_iter):
     """Newton on [F = 0, <t, x - x_pred> = 0] from the predictor.
 
     Starts as a chord iteration with ``lu`` (the bordered matrix at the
-    previous point) and refactors when the contraction is poor.
+    previous point) and refactors when the contraction is poor. Converged
+    when the estimated remaining error (the update times ``ratio / (1 -
+    ratio)`` for the observed contraction ``ratio``) is below ``tol``.
     """
     u, h0 = u_pred.copy(), h_pred
     n = len(u)
@@ -104,10 +107,31 @@ def _correct(problem, u_pred, h_pred, t_u, t_h, lu, *, tol, max_iter):
         alpha = max_step_fraction(ev.gap, dz[:n] - dz[n])
         u = u + alpha * dz[:n]
         h0 = h0 + alpha * dz[n]
-        if alpha == 1.0 and np.abs(dz).max() < tol:
+        step = np.abs(dz).max()
+        ratio = min(step / previous, 0.9) if (previous and size is not None) else None
+        remaining = step * ratio / (1 - ratio) if ratio is not None else step
+        if alpha == 1.0 and remaining < tol:
             return problem.evaluate(u, h0), it
         previous = size if alpha == 1.0 else None
     raise NewtonFailure("continuation corrector did not converge")
+
+
+def _remesh(problem, model, ev, t_u, t_h, tol, max_iter):
+    """Move a traced point and its tangent onto ``model``'s grid.
+
+    The transferred point is corrected onto the new grid's curve with the
+    arclength constraint through itself (orthogonal to the tangent).
+    """
+    from halfspace.edge_grid import transfer
+
+    problem = problem.moved(model)
+    u = transfer(ev.u, ev.model.r, model.r)
+    t_u = transfer(t_u, ev.model.r, model.r)
+    trial = problem.evaluate(u, ev.h0)
+    lu = lu_factor(_bordered(problem, trial, t_u, t_h), check_finite=False)
+    ev, _ = _correct(problem, u, ev.h0, t_u, t_h, lu, tol=tol, max_iter=max_iter)
+    t_u, _, lu = _tangent(problem, ev, t_u, t_h)
+    return problem, ev, t_u, lu
 
 
 def trace(
@@ -126,6 +150,7 @@ def trace(
     max_iter: int = 25,
     max_points: int = 20000,
     ds_min: float = 1e-9,
+    grid=None,
 ) -> list[CurvePoint]:
     """Trace equilibria from the converged ``start`` until ``stop(point)``.
 
@@ -134,9 +159,15 @@ def trace(
     corrector fails or when h0, any u or the force change by more than
     ``dh0_max``, ``du_max`` or ``dforce_max (1 + |F| / force_scale)``
     (model units).
+
+    ``grid`` (a :class:`~halfspace.edge_grid.MovingGrid`, optional) is asked
+    after every accepted point which grid the point should live on; on a
+    remesh the point and its tangent are transferred and the point is
+    corrected onto the new grid's curve (same arclength constraint), so
+    the points of one trace may live on different grids
+    (``point.ev.model``).
     """
-    n = problem.model.n
-    t_u, t_h, lu = _tangent(problem, start, np.zeros(n), float(direction))
+    t_u, t_h, lu = _tangent(problem, start, np.zeros(start.model.n), float(direction))
     points = [CurvePoint(start, t_u, t_h, True, 0)]
     while len(points) < max_points:
         cur = points[-1]
@@ -154,6 +185,10 @@ def trace(
                 raise NewtonFailure(f"continuation step underflow near h0 = {cur.h0:.6g} z0")
             continue
         new_u, new_h, lu = _tangent(problem, ev, t_u, t_h)
+        if grid is not None:
+            model = grid.model_for(ev)
+            if model is not ev.model:
+                problem, ev, new_u, lu = _remesh(problem, model, ev, new_u, new_h, tol, max_iter)
         point = CurvePoint(ev, new_u, new_h, bool(new_h * direction > 0), its)
         points.append(point)
         t_u, t_h = new_u, new_h
@@ -169,9 +204,16 @@ def land(problem: StepProblem, points: list[CurvePoint], j: int, h0: float, *, t
     """Equilibrium at ``h0`` on the segment (j-1, j) of a traced curve.
 
     Newton from the linear interpolation of the two points (clipped to
-    the segment); returns what :func:`~halfspace.equilibrium.newton` does.
+    the segment), on the grid of point j; returns what
+    :func:`~halfspace.equilibrium.newton` does.
     """
     a, b = points[j - 1].ev, points[j].ev
     w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
-    guess = a.u + np.clip(w, 0.0, 1.0) * (b.u - a.u)
-    return newton(problem, guess, h0, tol=tol, max_iter=max_iter)
+    guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
+    return newton(problem.on_grid_of(b), guess, h0, tol=tol, max_iter=max_iter)
+
+
+def between(a: Evaluation, b: Evaluation, w: float) -> np.ndarray:
+    """``(1 - w) u_a + w u_b`` on the grid of ``b``."""
+    ua = u_on(a, b.model)
+    return ua + w * (b.u - ua)

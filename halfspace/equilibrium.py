@@ -29,7 +29,8 @@ from scipy.linalg import get_lapack_funcs, lu_factor
 from forces import VanDerWaals
 from halfspace.model import Model
 
-__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "newton", "unit_law"]
+__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "newton", "u_on",
+           "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
 unit_law = VanDerWaals(hamaker=6.0 * math.pi, z0=1.0)
@@ -47,11 +48,13 @@ class Evaluation:
     nondimensional, positive = repulsive.
     """
 
-    __slots__ = ("u", "h0", "gap_all", "pressure_all", "q", "residual", "_n", "_weights")
+    __slots__ = ("u", "h0", "gap_all", "pressure_all", "q", "residual", "_n", "_weights",
+                 "model")
 
-    def __init__(self, u, h0, gap_all, pressure_all, q, residual, n, weights):
+    def __init__(self, u, h0, gap_all, pressure_all, q, residual, n, weights, model):
         self.u, self.h0, self.q, self.residual = u, h0, q, residual
         self.gap_all, self.pressure_all, self._n, self._weights = gap_all, pressure_all, n, weights
+        self.model = model  # the grid this state lives on (moving grids change it)
 
     @property
     def gap(self) -> np.ndarray:
@@ -82,20 +85,44 @@ class StepProblem:
         gap_all[n:] -= u[-1] * m.tail_decay
         p_all = unit_law.pressure(gap_all)
         q = m.GT @ p_all
+        if m.kernel_scale != 1.0:
+            q *= m.kernel_scale
         residual = u - self.u_hist + self.compliance * q
-        return Evaluation(u, h0, gap_all, p_all, q, residual, n, m.weights_all)
+        return Evaluation(u, h0, gap_all, p_all, q, residual, n, m.weights_all, m)
+
+    def moved(self, model: Model) -> StepProblem:
+        """The same problem on another grid (history transferred by spline)."""
+        if model is self.model:
+            return self
+        from halfspace.edge_grid import transfer
+
+        return StepProblem(model, self.compliance,
+                           transfer(self.u_hist, self.model.r, model.r))
+
+    def on_grid_of(self, ev: Evaluation) -> StepProblem:
+        """The problem on the grid of the state ``ev``."""
+        return self.moved(ev.model)
 
     def jacobian(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """``dF/du`` (dense) and ``dF/dh0`` at an evaluation."""
         m = self.model
         _, dp_all = unit_law.traction(ev.gap_all)
         dp, dp_tail = dp_all[: m.n], dp_all[m.n :]
-        c = self.compliance
+        c = self.compliance * m.kernel_scale  # G and T_tail are unscaled
         J = m.G * (-c * dp)[None, :]
         J[np.diag_indices_from(J)] += 1.0
         J[:, -1] -= c * (m.T_tail @ (dp_tail * m.tail_decay))
         dF_dh0 = c * (m.G @ dp + m.T_tail @ dp_tail)
         return J, dF_dh0
+
+
+def u_on(ev: Evaluation, model: Model) -> np.ndarray:
+    """The deformation of ``ev`` on the nodes of ``model`` (transferred if needed)."""
+    if ev.model is model:
+        return ev.u
+    from halfspace.edge_grid import transfer
+
+    return transfer(ev.u, ev.model.r, model.r)
 
 
 _getrs = get_lapack_funcs("getrs", dtype=np.float64)

@@ -37,11 +37,17 @@ from vecontact.errors import CaseError
 
 __all__ = [
     "Model",
+    "build_grid",
     "build_model",
+    "check_cost",
+    "cost_estimate",
+    "edge_grid_spec",
     "discretization",
     "edge_zone_width",
     "jkr_contact_radius",
+    "profile_radii",
     "radial_grid",
+    "uses_edge_grid",
 ]
 
 #: undeformed gap (in z0) at the grid edge at the closest approach
@@ -94,11 +100,12 @@ def fine_zone_end(nodes: np.ndarray) -> int:
 
 
 @functools.lru_cache(maxsize=8)
-def _operators(nodes_bytes: bytes, order: int) -> tuple[np.ndarray, ...]:
+def _operators(nodes_bytes: bytes, order: int, quadratic_tail: bool = True
+               ) -> tuple[np.ndarray, ...]:
     nodes = np.frombuffer(nodes_bytes)
     # linear pressure only where the contact edge can sweep; the smooth far field
-    # (growing spacing) is always quadratic
-    k = fine_zone_end(nodes) if order == 1 else None
+    # (growing spacing) of a fixed graded grid is quadratic
+    k = fine_zone_end(nodes) if order == 1 and quadratic_tail else None
     G = influence_matrix(nodes, order=order, quadratic_from=k)
     s_tail, T, w_tail = tail_operator(nodes)
     return G, area_weights(nodes, order, k), s_tail, T, w_tail
@@ -121,10 +128,17 @@ class Model:
     T_tail: np.ndarray  # tail operator
     w_tail: np.ndarray  # tail area weights 2 pi s ds (in ell^2)
     order: int = 2  # pressure interpolation order
+    #: the operators G and T_tail are those of the nodes ``r / kernel_scale``:
+    #: the kernel is homogeneous (``G(lambda r) = lambda G(r)``), so a scaled
+    #: grid shares them and multiplies by ``kernel_scale`` (no rebuild)
+    kernel_scale: float = 1.0
+    #: fused ``[G, T_tail]`` (unscaled); computed when not given
+    GT: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         # fused operators for the inner loop: nodes then tail quadrature points
-        object.__setattr__(self, "GT", np.hstack((self.G, self.T_tail)))
+        if self.GT is None:
+            object.__setattr__(self, "GT", np.hstack((self.G, self.T_tail)))
         object.__setattr__(self, "weights_all", np.concatenate((self.weights, self.w_tail)))
         object.__setattr__(self, "undeformed_all",
                            0.5 * np.concatenate((self.r**2, self.s_tail**2)))
@@ -147,6 +161,16 @@ class Model:
     def geometry(self) -> np.ndarray:
         """Undeformed gap minus h0 at the nodes: ``r^2 / 2`` (in z0)."""
         return 0.5 * self.r**2
+
+    def scaled(self, factor: float) -> Model:
+        """The same grid stretched by ``factor`` (radii x factor), operators shared."""
+        return Model(
+            case=self.case, z0=self.z0, ell=self.ell, pressure_unit=self.pressure_unit,
+            compliance_unit=self.compliance_unit, time_unit=self.time_unit,
+            r=self.r * factor, G=self.G, weights=self.weights * factor**2,
+            s_tail=self.s_tail * factor, T_tail=self.T_tail, w_tail=self.w_tail * factor**2,
+            order=self.order, kernel_scale=self.kernel_scale * factor, GT=self.GT,
+        )
 
     def settings(self) -> dict:
         dr = np.diff(self.r)
@@ -220,12 +244,67 @@ def discretization(case: Case) -> tuple[int, float]:
     return order, min(ell / 25, 1.8 * x_relaxed)
 
 
-def build_model(case: Case) -> Model:
-    """Nondimensionalize ``case`` and build its grid and operators."""
-    num = case.numerics
+#: bytes per matrix entry times the dense N x N arrays a run holds at once
+#: (G, [G T], Jacobian, its LU, the bordered continuation matrix and its LU)
+_BYTES_PER_ENTRY = 8 * 6
+#: a fixed grid whose dense arrays would exceed this is refused (bytes)
+MEMORY_LIMIT = 4e9
+#: sustained dense LU rate on one core of a small machine (flop/s), for the estimate
+LU_RATE = 2e9
+#: factorizations of a typical run (case 3 loop: ~170; static paths more)
+TYPICAL_FACTORIZATIONS = 500
+#: a fixed grid whose estimated run time exceeds this is refused (s)
+TIME_LIMIT = 3600.0
+#: the automatic graded grid switches to the edge-following grid above this size
+EDGE_SWITCH = 600
+
+
+def cost_estimate(n: int) -> tuple[float, float]:
+    """Memory (bytes) and time (s) of a run on a dense grid of ``n`` nodes.
+
+    Dense arrays: ``_BYTES_PER_ENTRY n^2``; time: ``TYPICAL_FACTORIZATIONS``
+    LU factorizations of ``2 n^3 / 3`` flop at ``LU_RATE``.
+    """
+    return _BYTES_PER_ENTRY * n * n, TYPICAL_FACTORIZATIONS * (2 * n**3 / 3) / LU_RATE
+
+
+def check_cost(n: int, key: str) -> None:
+    """Refuse, before any work, a grid out of reach in memory or time."""
+    memory, seconds = cost_estimate(n)
+    if memory > MEMORY_LIMIT or seconds > TIME_LIMIT:
+        raise CaseError(key, f"gives {n} grid points: about {memory / 1e9:.1f} GB of dense "
+                        f"operators and {seconds / 3600:.1f} h of LU factorizations (limits "
+                        f"{MEMORY_LIMIT / 1e9:g} GB, {TIME_LIMIT / 3600:g} h); increase it, or "
+                        "use numerics.grid = 'edge' (a grid that follows the contact edge)")
+
+
+def _model_on(case: Case, nodes: np.ndarray, order: int, quadratic_tail: bool = True) -> Model:
+    """The nondimensional model of ``case`` on radial ``nodes`` (ell)."""
     R, z0, A = case.radius, case.forces.z0, case.forces.hamaker
     ell = math.sqrt(R * z0)
     P = A / (6 * math.pi * z0**3)
+    G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes(), order,
+                                               quadratic_tail)
+    taus = case.material.taus
+    return Model(
+        case=case, z0=z0, ell=ell, pressure_unit=P,
+        compliance_unit=2 * P * ell / (math.pi * z0),
+        time_unit=float(taus.min()) if len(taus) else 1.0,
+        r=nodes, G=G, weights=weights, s_tail=s_tail, T_tail=T, w_tail=w_tail, order=order,
+    )
+
+
+def build_model(case: Case) -> Model:
+    """Nondimensionalize ``case`` and build its fixed grid and operators."""
+    nodes, order = _fixed_nodes(case)
+    return _model_on(case, nodes, order)
+
+
+def _fixed_nodes(case: Case) -> tuple[np.ndarray, int]:
+    """Nodes (ell) and pressure order of the uniform or graded grid."""
+    num = case.numerics
+    R, z0 = case.radius, case.forces.z0
+    ell = math.sqrt(R * z0)
     order, dr = discretization(case)
     uniform = num.grid == "uniform"
     if uniform:
@@ -250,17 +329,80 @@ def build_model(case: Case) -> Model:
         nodes = radial_grid(dr=dr / ell, r_fine=0, r_max=0, growth=1, uniform=True,
                             n_points=n_points)
     else:
+        n_est = int(r_fine / dr)  # the fine zone dominates: refuse before building it
+        check_cost(n_est, "numerics.dr")
         nodes = radial_grid(dr=dr / ell, r_fine=r_fine / ell, r_max=r_max / ell,
                             growth=num.growth)
-    if len(nodes) > 20000:
-        raise CaseError("numerics.dr", f"gives {len(nodes)} grid points (> 20000); increase it")
-    G, weights, s_tail, T, w_tail = _operators(np.ascontiguousarray(nodes).tobytes(),
-                                               order)
-    taus = case.material.taus
-    return Model(
-        case=case, z0=z0, ell=ell, pressure_unit=P,
-        compliance_unit=2 * P * ell / (math.pi * z0),
-        time_unit=float(taus.min()) if len(taus) else 1.0,
-        r=nodes, G=G, weights=weights, s_tail=s_tail, T_tail=T, w_tail=w_tail, order=order,
-    )
+    check_cost(len(nodes), "numerics.n_points" if uniform else "numerics.dr")
+    return nodes, order
 
+
+def uses_edge_grid(case: Case) -> bool:
+    """Whether the case runs on the edge-following grid.
+
+    Explicitly (``grid = "edge"``), or automatically when the default
+    graded grid (no ``dr``, ``r_fine``) would exceed ``EDGE_SWITCH`` nodes:
+    its fine zone must resolve ``x_edge`` wherever the edge can go.
+    """
+    num = case.numerics
+    if num.grid == "edge":
+        return True
+    if (num.grid != "graded" or num.dr is not None or num.r_fine is not None
+            or num.pressure_order == 2 or num.method != "newton"):
+        return False
+    _, dr = discretization(case)
+    r_fine, _ = _default_extent(case)
+    return r_fine / dr > EDGE_SWITCH
+
+
+def edge_grid_spec(case: Case):
+    """The :class:`~halfspace.edge_grid.EdgeGridSpec` of a case (ell units).
+
+    Finest spacing ``x_edge(E_inf) / 4`` (or ``numerics.dr``), at most
+    ``sqrt(R z0) / 25``; extent: where the undeformed gap exceeds 200 z0,
+    and at least 3 JKR contact radii at the deepest h0 (or ``r_max``).
+    """
+    from halfspace.edge_grid import EdgeGridSpec
+
+    num = case.numerics
+    z0 = case.forces.z0
+    ell = math.sqrt(case.radius * z0)
+    fine = num.dr if num.dr is not None else min(
+        edge_zone_width(case.material.E_inf, z0, case.work_of_adhesion) / 4, ell / 25)
+    if fine > 0.5 * ell:
+        raise CaseError("numerics.dr", f"must resolve the interaction zone: <= {0.5 * ell:.3g} m "
+                        f"(half of sqrt(R z0)); got {fine:.3g} m")
+    a_max = jkr_contact_radius(max(0.0, -case.drive.h0_min), case.radius,
+                               case.work_of_adhesion, case.material.E_inf)
+    _, r_max_auto = _default_extent(case)
+    extent = num.r_max if num.r_max is not None else max(r_max_auto, 3 * a_max)
+    return EdgeGridSpec(fine=fine / ell, growth=max(num.growth, 1.02), extent=extent / ell,
+                        pre_scale=PRE_SCALE)
+
+
+def profile_radii(case: Case) -> np.ndarray:
+    """Output radii (ell) for profiles of states on different grids.
+
+    Uniform at ``min(sqrt(R z0)/5, a_max/200)`` up to 1.5 JKR radii at the
+    deepest h0 (at least 5 sqrt(R z0)), then graded by 1.1 to the extent.
+    """
+    spec = edge_grid_spec(case)
+    ell = math.sqrt(case.radius * case.forces.z0)
+    a_max = jkr_contact_radius(max(0.0, -case.drive.h0_min), case.radius,
+                               case.work_of_adhesion, case.material.E_inf) / ell
+    return radial_grid(dr=min(0.2, a_max / 200), r_fine=max(1.5 * a_max, 5.0),
+                       r_max=spec.extent, growth=1.1)
+
+
+#: scale (ell) of the edge-following grid before contact: the neck, a few sqrt(R z0)
+PRE_SCALE = 3.0
+
+
+def build_grid(case: Case):
+    """The grid of a case: a FixedGrid (uniform, graded) or a MovingGrid (edge)."""
+    from halfspace.edge_grid import FixedGrid, MovingGrid
+
+    if not uses_edge_grid(case):
+        return FixedGrid(build_model(case))
+    spec = edge_grid_spec(case)
+    return MovingGrid(spec, lambda nodes: _model_on(case, nodes, 1, quadratic_tail=False))

@@ -19,8 +19,9 @@ from collections.abc import Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem
-from halfspace.model import Model, build_model
+from halfspace.edge_grid import transfer
+from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, unit_law
+from halfspace.model import Model, build_grid, profile_radii
 from halfspace.static import static_path, with_levels
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
@@ -61,48 +62,78 @@ def result_from_states(
     wall_time: float = 0.0,
     unstable: list[Evaluation] | None = None,
 ) -> Result:
-    """Convert model-unit states to the SI Result schema."""
+    """Convert model-unit states to the SI Result schema.
+
+    States may live on different grids (the edge-following grid); their
+    profiles are then transferred onto one output grid (``profile_radii``,
+    ell): the deformation by spline, the gap and pressure from it.
+    """
     case, z0, ell = model.case, model.z0, model.ell
-    gap = np.array([s.gap for s in states]) * z0
-    u = np.array([s.u for s in states]) * z0
+    u0 = np.array([s.u[0] for s in states]) * z0
+    h_center = np.array([s.gap[0] for s in states]) * z0
     h0 = np.array([s.h0 for s in states]) * z0
     force = np.array([s.force for s in states]) * model.force_unit
-    r = model.r * ell
-    a = contact_radius(r, gap, z0)
+    a = _radii(states, ell, z0)
     profiles = None
     if profile_mask is not None and profile_mask.any():
         idx = np.flatnonzero(profile_mask)
+        r_out, u_out = _on_one_grid([states[i] for i in idx], model)
+        gap_out = h0[idx, None] / z0 + 0.5 * r_out**2 - u_out
         profiles = Profiles(
-            r=r, t=t[idx], h0=h0[idx], branch=branch[idx], gap=gap[idx], deformation=u[idx],
-            pressure=np.array([states[i].pressure for i in idx]) * model.pressure_unit,
+            r=r_out * ell, t=t[idx], h0=h0[idx], branch=branch[idx], gap=gap_out * z0,
+            deformation=u_out * z0, pressure=unit_law.pressure(gap_out) * model.pressure_unit,
         )
     if jumps is None:
-        jumps = detect_jumps(t, h0, gap[:, 0], force, z0)
+        jumps = detect_jumps(t, h0, h_center, force, z0)
     unstable_arrays = None
     if unstable:
-        ug = np.array([s.gap for s in unstable]) * z0
         unstable_arrays = {
             "h0": np.array([s.h0 for s in unstable]) * z0,
             "force": np.array([s.force for s in unstable]) * model.force_unit,
             "u0": np.array([s.u[0] for s in unstable]) * z0,
-            "h_center": ug[:, 0],
-            "contact_radius": contact_radius(r, ug, z0),
+            "h_center": np.array([s.gap[0] for s in unstable]) * z0,
+            "contact_radius": _radii(unstable, ell, z0),
         }
     return Result(
-        case=case, solver="halfspace", method=method, t=t, h0=h0, force=force, u0=u[:, 0],
-        h_center=gap[:, 0], contact_radius=a, branch=branch, profiles=profiles, jumps=jumps,
+        case=case, solver="halfspace", method=method, t=t, h0=h0, force=force, u0=u0,
+        h_center=h_center, contact_radius=a, branch=branch, profiles=profiles, jumps=jumps,
         diagnostics=diagnostics or {}, settings={**model.settings(), **(settings or {})},
         wall_time=wall_time, unstable=unstable_arrays,
     )
 
 
-def _solve_static(case: Case, model: Model, started: float, progress) -> Result:
+def _radii(states: list[Evaluation], ell: float, z0: float) -> np.ndarray:
+    """Contact radius (m) of each state on its own grid."""
+    out = np.empty(len(states))
+    for model in {id(s.model): s.model for s in states}.values():
+        sel = [i for i, s in enumerate(states) if s.model is model]
+        gaps = np.array([states[i].gap for i in sel]) * z0
+        out[sel] = contact_radius(model.r * ell, gaps, z0)
+    return out
+
+
+def _on_one_grid(states: list[Evaluation], model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """Radii (ell) and deformations of ``states`` on one grid.
+
+    The states' own grid when they share it; else ``profile_radii``.
+    """
+    models = {id(s.model): s.model for s in states}
+    if len(models) == 1:
+        only = next(iter(models.values()))
+        return only.r, np.array([s.u for s in states])
+    r_out = profile_radii(model.case)
+    return r_out, np.array([transfer(s.u, s.model.r, r_out) for s in states])
+
+
+def _solve_static(case: Case, grid, started: float, progress) -> Result:
     num = case.numerics
+    model = grid.model
     z0 = model.z0
     problem = StepProblem(model, model.compliance(case.material.E_inf), np.zeros(model.n))
     path = static_path(problem, case.drive.start / z0, case.drive.turn / z0,
                        tol=num.newton_tol, max_iter=num.max_iterations,
-                       dh0_max=num.max_drive_step / z0)
+                       dh0_max=num.max_drive_step / z0,
+                       grid=grid if grid.kind == "edge" else None)
     # exact states at the profile levels of h0 (the traced points fall between them)
     spacing = num.profile_spacing / z0
     levels = spacing * np.arange(np.ceil(case.drive.turn / z0 / spacing),
@@ -126,14 +157,16 @@ def _solve_static(case: Case, model: Model, started: float, progress) -> Result:
         progress(1.0)
     return result_from_states(
         model, "static", t, states, branch, profile_mask=on_level, jumps=tuple(jumps),
-        diagnostics={"n_continuation_points": path.n_points, "n_newton": path.iterations},
-        settings={"modulus_Pa": case.material.E_inf},
+        diagnostics={"n_continuation_points": path.n_points, "n_newton": path.iterations,
+                     **grid.stats()},
+        settings={"modulus_Pa": case.material.E_inf, **grid_settings(grid)},
         wall_time=time.perf_counter() - started,
         unstable=path.unstable if num.trace_unstable else None,
     )
 
 
-def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> Result:
+def _solve_viscoelastic(case: Case, grid, started: float, progress) -> Result:
+    model = grid.model
     num, mat, z0 = case.numerics, case.material, model.z0
     T = model.time_unit
     stepper = ViscoelasticStepper(
@@ -146,6 +179,7 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
         newton_tol=num.newton_tol,
         max_iter=num.max_iterations,
         fixed_dh0=None if num.drive_step is None else num.drive_step / z0,
+        grid=grid,
     )
     drive = case.drive
     tk, hk = drive.knots()
@@ -175,13 +209,24 @@ def _solve_viscoelastic(case: Case, model: Model, started: float, progress) -> R
         "residual": np.array([r.residual for r in records]),
         "dt_s": np.array([r.dt for r in records]) * T,
         **stepper.stats,
+        **grid.stats(),
         "max_residual": float(max(r.residual for r in records)),
     }
     return result_from_states(
         model, "newton", t, states, drive.branches(t), profile_mask=profile_mask,
         diagnostics=diagnostics, wall_time=time.perf_counter() - started,
-        settings={"step_tol_m": num.step_tol, "max_drive_step_m": num.max_drive_step},
+        settings={"step_tol_m": num.step_tol, "max_drive_step_m": num.max_drive_step,
+                  **grid_settings(grid)},
     )
+
+
+def grid_settings(grid) -> dict:
+    """Settings that describe the grid (the moving grid's largest model)."""
+    if grid.kind != "edge":
+        return {}
+    spec, ell = grid.spec, grid.model.ell
+    return {"grid": "edge", "n_points": grid.max_nodes, "dr_min_m": spec.fine * ell,
+            "edge_band_nodes": spec.band, "r_max_m": spec.extent * ell, "pressure_order": 1}
 
 
 def solve(case: Case, *, progress: Callable[[float], None] | None = None) -> Result:
@@ -213,7 +258,7 @@ def _solve(case: Case, progress) -> Result:
             from halfspace.picard import solve_picard
 
             return solve_picard(case, started=started, progress=progress)
-        model = build_model(case)
+        grid = build_grid(case)
         if case.drive.is_static:
-            return _solve_static(case, model, started, progress)
-        return _solve_viscoelastic(case, model, started, progress)
+            return _solve_static(case, grid, started, progress)
+        return _solve_viscoelastic(case, grid, started, progress)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfspace.continuation import CurvePoint, land, trace
+from halfspace.continuation import CurvePoint, between, land, trace
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
 
 __all__ = ["StaticPath", "static_path", "with_levels"]
@@ -27,6 +27,11 @@ __all__ = ["StaticPath", "static_path", "with_levels"]
 DMT_FORCE = 3 * np.pi / 4
 #: largest force change between traced points: this fraction of (DMT_FORCE + |F|)
 FORCE_RESOLUTION = 0.02
+#: largest nodal deformation change between traced points on the edge-following
+#: grid (z0); 0.2 on fixed grids. The edge crosses DRIFT nodes between remeshes,
+#: each node going from open (a few z0) to contact: a tighter limit would cost
+#: many points per node crossed
+EDGE_DU_MAX = 1.0
 
 
 @dataclass(frozen=True)
@@ -96,7 +101,8 @@ def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Eval
         i = 0 if (h0 - path[k].h0) * (lo.h0 - path[k].h0) > 0 else 1
         a, b = bracket[i], bracket[i + 1]
         w = (h0 - a.h0) / (b.h0 - a.h0)
-        return newton(problem, a.u + w * (b.u - a.u), h0, tol=tol, max_iter=max_iter)[0]
+        return newton(problem.on_grid_of(b), between(a, b, w), h0, tol=tol,
+                      max_iter=max_iter)[0]
 
     a, b = lo.h0, hi.h0
     c, d = b - golden * (b - a), a + golden * (b - a)
@@ -133,7 +139,7 @@ def with_levels(problem, path: list[Evaluation], levels: np.ndarray, tol, max_it
         for level in sorted(inside, key=lambda x: abs(x - a.h0)):
             w = (level - a.h0) / (b.h0 - a.h0)
             try:
-                out.append(newton(problem, a.u + w * (b.u - a.u), level, tol=tol,
+                out.append(newton(problem.on_grid_of(b), between(a, b, w), level, tol=tol,
                                   max_iter=max_iter)[0])
             except NewtonFailure:
                 continue
@@ -149,8 +155,14 @@ def static_path(
     tol: float,
     max_iter: int,
     dh0_max: float,
+    grid=None,
 ) -> StaticPath:
-    """Trace the curve and extract the stable approach and retract paths."""
+    """Trace the curve and extract the stable approach and retract paths.
+
+    ``grid`` (optional :class:`~halfspace.edge_grid.MovingGrid`): the curve
+    is traced on the grid that follows the contact edge; ``problem`` is
+    then the problem on the grid's starting model.
+    """
     n = problem.model.n
     start, _ = newton(problem, np.zeros(n), h0_start, tol=tol, max_iter=max_iter)
 
@@ -158,8 +170,8 @@ def static_path(
         return point.stable and point.h0 <= h0_turn
 
     points = trace(problem, start, -1.0, reached, ds=0.05, ds_max=4 * dh0_max,
-                   dh0_max=dh0_max, du_max=0.2, dforce_max=FORCE_RESOLUTION * DMT_FORCE,
-                   force_scale=DMT_FORCE, tol=tol)
+                   dh0_max=dh0_max, du_max=0.2 if grid is None else EDGE_DU_MAX, dforce_max=FORCE_RESOLUTION * DMT_FORCE,
+                   force_scale=DMT_FORCE, tol=tol, grid=grid)
     # land exactly on the turning point
     end, _ = land(problem, points, len(points) - 1, h0_turn, tol=tol, max_iter=max_iter)
     points[-1] = CurvePoint(end, points[-1].tangent_u, points[-1].tangent_h0, True, 0)

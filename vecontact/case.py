@@ -325,7 +325,7 @@ class Numerics:
     """
 
     method: str = "newton"  # newton (default) | picard | cda
-    grid: str = "graded"  # graded | uniform
+    grid: str = "graded"  # graded | uniform | edge (follows the contact edge)
     dr: float | None = None  #: m, finest radial spacing
     n_points: int | None = None  # uniform grid: number of nodes
     r_fine: float | None = None  #: m, extent of the fine zone (graded)
@@ -345,9 +345,27 @@ class Numerics:
 
     METHODS = ("newton", "picard", "cda")
 
+    def _check_edge_grid(self) -> None:
+        """Keys that a grid following the contact edge makes meaningless."""
+        if self.method != "newton":
+            raise CaseError("numerics.grid", f"'edge' is for method = 'newton' (the {self.method} "
+                            "method runs on a fixed grid)")
+        meaningless = {
+            "n_points": "the node count follows from the edge band and its grading",
+            "r_fine": "there is no fixed fine zone: the fine band follows the contact edge",
+        }
+        for key, why in meaningless.items():
+            if getattr(self, key) is not None:
+                raise CaseError(f"numerics.{key}", f"has no meaning with grid = 'edge' ({why})")
+        if self.pressure_order == 2:
+            raise CaseError("numerics.pressure_order", "must be 1 with grid = 'edge' (linear "
+                            "pressure: quadratic interpolation traps the edge at nodes)")
+
     def __post_init__(self) -> None:
         _choice("numerics.method", self.method, self.METHODS)
-        _choice("numerics.grid", self.grid, ("graded", "uniform"))
+        _choice("numerics.grid", self.grid, ("graded", "uniform", "edge"))
+        if self.grid == "edge":
+            self._check_edge_grid()
         for key in ("dr", "r_fine", "r_max", "drive_step"):
             v = getattr(self, key)
             if v is not None:

@@ -1,0 +1,229 @@
+r"""A radial grid that follows the contact edge (JKR-like contacts, high Tabor mu).
+
+Why: the adhesive zone at a contact edge is ``x_edge = (pi/64) E z0^2 /
+gamma`` wide (1.5 nm at 1 GPa, 1.5 pm at 1 MPa) while the contact radius
+``a`` grows to microns. A fixed grid must resolve ``x_edge`` wherever the
+edge may go (``N ~ a / x_edge``, dense LU ``~ N^3``). This grid resolves it
+only where the edge *is*: spacing ``fine ~ x_edge / 4`` on a band of
+``BAND`` nodes each side of ``r = a``, growing geometrically (``growth``)
+toward the axis up to ``a / 100`` (the pressure inside is smooth there)
+and without bound outward to the grid extent. Its size,
+``~ 2 BAND + 2 log(a / (100 fine)) / log(growth) + a/(100 ...)``, is
+about 300-450 nodes whatever ``a / x_edge`` is.
+
+How it moves cheaply: the grid is a reference grid ``rho_i`` (edge at
+``rho = 1``) scaled by ``lambda``: ``r_i = lambda rho_i``. The kernel is
+homogeneous, ``G(lambda rho) = lambda G(rho)``, so moving the edge is a
+scalar (:meth:`halfspace.model.Model.scaled`), not an operator rebuild.
+A state whose edge has drifted more than ``DRIFT`` fine spacings from the
+grid's edge node is *remeshed*: the grid is rescaled to put the edge back
+on the band centre and the nodal fields (deformation, Kelvin-Voigt
+history, the previous steps used for extrapolation) are transferred by a
+cubic spline (:func:`transfer`); they are resolved on both grids there,
+so the transfer error is that of the spline on the resolved field. The
+operators are rebuilt only when ``lambda`` leaves ``[a_ref / REBUILD,
+a_ref * REBUILD]`` (the fine spacing ``fine lambda / a_ref`` would drift
+too far from its target). Before contact (no edge) the grid sits at the
+fixed scale ``pre_scale`` (a few ``sqrt(R z0)``: the neck).
+
+Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from halfspace.model import Model
+
+__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "feature_radius",
+           "reference_nodes", "transfer"]
+
+#: nodes at the finest spacing on each side of the edge
+BAND = 24
+#: remesh when the edge has moved more than this many fine spacings
+DRIFT = 8
+#: rebuild the operators when the scale has changed by more than this factor
+#: (the edge spacing then stays within [1/2, 2] of its target)
+REBUILD = 2.0
+#: smallest scale (ell): a smaller contact sits inside the grid's interior,
+#: whose spacing INTERIOR_SPACING * A_MIN resolves it (tiny contacts exist
+#: only on the unstable branch right after the first touch)
+A_MIN = 0.1
+#: largest spacing inside the contact, relative to the contact radius
+INTERIOR_SPACING = 0.01
+#: contact gap level (z0) defining the edge, as in vecontact.observables
+EDGE_GAP = 1.1
+#: before contact: remesh when the neck radius has changed by this fraction
+PRE_DRIFT = 0.1
+#: the neck radius of the undeformed paraboloid (ell): gap = h0 + r^2/2
+NECK_START = 2**0.5
+
+
+@dataclass(frozen=True)
+class EdgeGridSpec:
+    """Parameters of the edge-following grid (radii in ell).
+
+    ``fine``: spacing at the edge; ``growth``: spacing ratio away from the
+    band; ``extent``: radius the grid must cover at every scale;
+    ``pre_scale``: the scale before contact.
+    """
+
+    fine: float
+    growth: float
+    extent: float
+    pre_scale: float
+    band: int = BAND
+
+    def __post_init__(self) -> None:
+        if not (self.fine > 0 and self.growth > 1 and self.extent > 0 and self.pre_scale > 0):
+            raise ValueError(f"invalid edge grid {self}")
+
+
+def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
+    """Nodes in units of ``a_ref`` with the edge at ``rho = 1`` (from 0).
+
+    Marching with the spacing field ``min(edge, neck)``: ``edge`` is the
+    fine spacing on ``band`` nodes each side of ``rho = 1``, growing by
+    ``growth`` per node away from it (inside capped at
+    ``INTERIOR_SPACING``); ``neck`` keeps the precontact resolution
+    ``INTERIOR_SPACING pre_scale`` up to ``pre_scale`` and grows beyond.
+    Covers ``rho <= REBUILD extent / a_ref`` so that every scale down to
+    ``a_ref / REBUILD`` still reaches the extent. A loop over nodes, run
+    only when the operators are rebuilt.
+    """
+    eps = spec.fine / a_ref
+    g = spec.growth - 1.0
+    band = spec.band * eps
+    neck = INTERIOR_SPACING * spec.pre_scale / a_ref
+    r_neck = spec.pre_scale / a_ref
+
+    def spacing(rho: float) -> float:
+        edge = eps + g * max(0.0, abs(rho - 1.0) - band)
+        if rho < 1.0:
+            edge = min(edge, max(eps, INTERIOR_SPACING))
+        return min(edge, max(neck + g * max(0.0, rho - r_neck), eps))
+
+    inward = [1.0]
+    while inward[-1] > 0:
+        inward.append(inward[-1] - spacing(inward[-1]))
+    inward = inward[:-1]
+    if len(inward) > 1 and inward[-1] < 0.5 * (inward[-2] - inward[-1]):
+        inward = inward[:-1]  # no sliver interval at the axis
+    rho_max = max(REBUILD * spec.extent / a_ref, 2.0)
+    outward = [1.0]
+    while outward[-1] < rho_max:
+        outward.append(outward[-1] + spacing(outward[-1]))
+    return np.concatenate([[0.0], inward[::-1], outward[1:]])
+
+
+def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.ndarray:
+    """Nodal fields ``(..., n_old)`` on ``r_old`` interpolated onto ``r_new``.
+
+    Cubic spline with zero slope on the axis (the fields are even in r);
+    beyond the old grid the far-field decay ``f(r) = f_N r_N / r`` that
+    the tail quadrature assumes.
+    """
+    if r_old is r_new or (len(r_old) == len(r_new) and np.array_equal(r_old, r_new)):
+        return np.array(values, copy=True)
+    values = np.asarray(values, dtype=float)
+    spline = CubicSpline(r_old, values, axis=-1, bc_type=((1, 0.0), "not-a-knot"))
+    inside = r_new <= r_old[-1]
+    out = np.empty(values.shape[:-1] + (len(r_new),))
+    out[..., inside] = spline(r_new[inside])
+    out[..., ~inside] = values[..., -1:] * (r_old[-1] / r_new[~inside])
+    return out
+
+
+def feature_radius(ev) -> tuple[float, bool]:
+    """Radius (ell) the grid centres its band on, and whether in contact.
+
+    The neck radius: the largest r where the gap is within 1 z0 of its
+    value on the axis. In contact it lies just outside the contact edge
+    (where the crack opening reaches ~z0, about ``x_edge``); before
+    contact it is the width of the bulge tip, which shrinks as the tip
+    sharpens on the way into contact (so the grid refines with it), and
+    it grows continuously into the contact edge at the first touch.
+    """
+    gap, r = ev.gap, ev.model.r
+    level = gap[0] + 1.0
+    inside = np.flatnonzero(gap < level)
+    k = int(inside[-1])
+    contact = bool(gap.min() < EDGE_GAP)
+    if k == len(r) - 1:
+        return float(r[-1]), contact
+    g0, g1 = gap[k], gap[k + 1]
+    return float(r[k] + (level - g0) / (g1 - g0) * (r[k + 1] - r[k])), contact
+
+
+class FixedGrid:
+    """The grid of the fixed (uniform or graded) discretization: never moves."""
+
+    kind = "fixed"
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+
+    def model_for(self, ev) -> Model:
+        return self.model
+
+    def stats(self) -> dict:
+        return {}
+
+
+class MovingGrid:
+    """The edge-following grid: picks the model for a state's neck radius.
+
+    ``build(nodes)`` returns a scale-1 :class:`Model` on the given nodes
+    (ell); it is called only when the operators must be rebuilt.
+    """
+
+    kind = "edge"
+
+    def __init__(self, spec: EdgeGridSpec, build) -> None:
+        self.spec, self._build = spec, build
+        self.n_remeshes = 0
+        self.n_kernel_builds = 0
+        self.max_nodes = 0
+        self._ref_scale = NECK_START  # a_ref of the current reference operators
+        self._ref: Model | None = None
+        self.model = self._at(NECK_START, rebuild=True)
+
+    def _at(self, scale: float, rebuild: bool) -> Model:
+        if rebuild:
+            self._ref = self._build(scale * reference_nodes(self.spec, scale))
+            self._ref_scale = scale
+            self.n_kernel_builds += 1
+            self.max_nodes = max(self.max_nodes, self._ref.n)
+        return self._ref.scaled(scale / self._ref_scale)
+
+    @property
+    def scale(self) -> float:
+        """The radius (ell) of the current grid's band centre."""
+        return self.model.kernel_scale * self._ref_scale
+
+    def model_for(self, ev) -> Model:
+        """The model the state ``ev`` should live on (the current one if fine).
+
+        Remesh when the neck radius (:func:`feature_radius`) has moved more
+        than ``DRIFT`` fine spacings (in contact) or ``PRE_DRIFT`` of itself
+        (before contact, where the fields are smooth on its scale). A
+        change of model is a remesh: the caller transfers its fields.
+        """
+        b, contact = feature_radius(ev)
+        target, lam = max(b, A_MIN), self.scale
+        tol = DRIFT * self.spec.fine * lam / self._ref_scale
+        if not contact:
+            tol = max(tol, PRE_DRIFT * lam)
+        if abs(target - lam) <= tol:
+            return self.model
+        ratio = target / self._ref_scale
+        self.model = self._at(target, rebuild=not (1 / REBUILD <= ratio <= REBUILD))
+        self.n_remeshes += 1
+        return self.model
+
+    def stats(self) -> dict:
+        return {"n_remeshes": self.n_remeshes, "n_kernel_builds": self.n_kernel_builds,
+                "max_nodes": self.max_nodes}
