@@ -209,11 +209,21 @@ def land(problem: StepProblem, points: list[CurvePoint], j: int, h0: float, *, t
     """
     a, b = points[j - 1].ev, points[j].ev
     w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
-    guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
-    return newton(problem.on_grid_of(b), guess, h0, tol=tol, max_iter=max_iter)
+    model, guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
+    return newton(problem.moved(model), guess, h0, tol=tol, max_iter=max_iter)
 
 
-def between(a: Evaluation, b: Evaluation, w: float) -> np.ndarray:
-    """``(1 - w) u_a + w u_b`` on the grid of ``b``."""
-    ua = u_on(a, b.model)
-    return ua + w * (b.u - ua)
+def between(a: Evaluation, b: Evaluation, w: float):
+    """A grid and the guess ``(1 - w) u_a + w u_b`` on it.
+
+    States on two scalings of one reference grid (the edge-following grid)
+    are interpolated node by node, in the stretched coordinate, on the
+    grid scaled in between: the contact edge moves smoothly instead of
+    leaving two kinks. Otherwise ``u_a`` is transferred onto ``b``'s grid.
+    """
+    ma, mb = a.model, b.model
+    if ma is not mb and ma.GT is mb.GT:
+        scale = ma.kernel_scale + w * (mb.kernel_scale - ma.kernel_scale)
+        return mb.scaled(scale / mb.kernel_scale), a.u + w * (b.u - a.u)
+    ua = u_on(a, mb)
+    return mb, ua + w * (b.u - ua)

@@ -38,7 +38,7 @@ from scipy.interpolate import CubicSpline
 
 from halfspace.model import Model
 
-__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "feature_radius",
+__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "contact_edge", "FixedGrid", "MovingGrid", "feature_radius",
            "reference_nodes", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
@@ -48,10 +48,10 @@ DRIFT = 8
 #: rebuild the operators when the scale has changed by more than this factor
 #: (the edge spacing then stays within [1/2, 2] of its target)
 REBUILD = 2.0
-#: smallest scale (ell): a smaller contact sits inside the grid's interior,
-#: whose spacing INTERIOR_SPACING * A_MIN resolves it (tiny contacts exist
-#: only on the unstable branch right after the first touch)
-A_MIN = 0.1
+#: smallest scale, in band widths (BAND fine spacings): a smaller contact
+#: sits inside the band (tiny contacts exist only on the unstable branch
+#: right after the first touch)
+MIN_SCALE_BANDS = 2.0
 #: largest spacing inside the contact, relative to the contact radius
 INTERIOR_SPACING = 0.01
 #: contact gap level (z0) defining the edge, as in vecontact.observables
@@ -137,25 +137,37 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     return out
 
 
+def contact_edge(ev) -> float:
+    """Contact radius (ell) of a state: largest r with gap < 1.1 z0 (0 if none)."""
+    gap, r = ev.gap, ev.model.r
+    inside = np.flatnonzero(gap < EDGE_GAP)
+    if len(inside) == 0:
+        return 0.0
+    k = int(inside[-1])
+    if k == len(r) - 1:
+        return float(r[-1])
+    return float(r[k] + (EDGE_GAP - gap[k]) / (gap[k + 1] - gap[k]) * (r[k + 1] - r[k]))
+
+
 def feature_radius(ev) -> tuple[float, bool]:
     """Radius (ell) the grid centres its band on, and whether in contact.
 
-    The neck radius: the largest r where the gap is within 1 z0 of its
-    value on the axis. In contact it lies just outside the contact edge
-    (where the crack opening reaches ~z0, about ``x_edge``); before
-    contact it is the width of the bulge tip, which shrinks as the tip
-    sharpens on the way into contact (so the grid refines with it), and
-    it grows continuously into the contact edge at the first touch.
+    In contact the contact edge (:func:`contact_edge`). Before contact the
+    neck radius, the largest r where the gap is within 1 z0 of its value
+    on the axis: the width of the bulge tip, which shrinks as the tip
+    sharpens on the way into contact (soft bodies), so the grid refines
+    with it.
     """
+    a = contact_edge(ev)
+    if a > 0:
+        return a, True
     gap, r = ev.gap, ev.model.r
     level = gap[0] + 1.0
-    inside = np.flatnonzero(gap < level)
-    k = int(inside[-1])
-    contact = bool(gap.min() < EDGE_GAP)
+    k = int(np.flatnonzero(gap < level)[-1])
     if k == len(r) - 1:
-        return float(r[-1]), contact
+        return float(r[-1]), False
     g0, g1 = gap[k], gap[k + 1]
-    return float(r[k] + (level - g0) / (g1 - g0) * (r[k + 1] - r[k])), contact
+    return float(r[k] + (level - g0) / (g1 - g0) * (r[k + 1] - r[k])), False
 
 
 class FixedGrid:
@@ -193,16 +205,30 @@ class MovingGrid:
 
     def _at(self, scale: float, rebuild: bool) -> Model:
         if rebuild:
-            self._ref = self._build(scale * reference_nodes(self.spec, scale))
+            #: reference nodes in units of the edge radius (edge at rho = 1)
+            self.rho = reference_nodes(self.spec, scale)
+            self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
+            self._ref = self._build(scale * self.rho)
             self._ref_scale = scale
             self.n_kernel_builds += 1
             self.max_nodes = max(self.max_nodes, self._ref.n)
         return self._ref.scaled(scale / self._ref_scale)
 
     @property
+    def min_scale(self) -> float:
+        """Smallest band radius (ell)."""
+        return MIN_SCALE_BANDS * self.spec.band * self.spec.fine
+
+    @property
     def scale(self) -> float:
         """The radius (ell) of the current grid's band centre."""
         return self.model.kernel_scale * self._ref_scale
+
+    def at_edge(self, a: float) -> Model:
+        """The grid with its band centre (node ``edge_index``) at radius ``a``."""
+        ratio = a / self._ref_scale
+        self.model = self._at(a, rebuild=not (1 / REBUILD <= ratio <= REBUILD))
+        return self.model
 
     def model_for(self, ev) -> Model:
         """The model the state ``ev`` should live on (the current one if fine).
@@ -213,7 +239,7 @@ class MovingGrid:
         change of model is a remesh: the caller transfers its fields.
         """
         b, contact = feature_radius(ev)
-        target, lam = max(b, A_MIN), self.scale
+        target, lam = max(b, self.min_scale), self.scale
         tol = DRIFT * self.spec.fine * lam / self._ref_scale
         if not contact:
             tol = max(tol, PRE_DRIFT * lam)

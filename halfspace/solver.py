@@ -138,8 +138,8 @@ def _solve_static(case: Case, grid, started: float, progress) -> Result:
     spacing = num.profile_spacing / z0
     levels = spacing * np.arange(np.ceil(case.drive.turn / z0 / spacing),
                                  np.floor(case.drive.start / z0 / spacing) + 1)
-    approach = with_levels(problem, path.approach, levels, num.newton_tol, num.max_iterations)
-    retract = with_levels(problem, path.retract, levels, num.newton_tol, num.max_iterations)
+    approach = with_levels(path.lander, path.approach, levels)
+    retract = with_levels(path.lander, path.retract, levels)
     states = approach + retract[1:]
     h0 = np.array([s.h0 for s in states])
     t = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(h0)))]) * z0  # pseudo-time: m of travel

@@ -18,20 +18,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfspace.continuation import CurvePoint, between, land, trace
+from halfspace.continuation import CurvePoint, between, trace
+from halfspace.edge_grid import contact_edge
+from halfspace.edge_path import land_pinned, trace_in_radius
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
 
-__all__ = ["StaticPath", "static_path", "with_levels"]
+__all__ = ["Lander", "StaticPath", "static_path", "with_levels"]
 
 #: the DMT pull-off 2 pi R gamma in model units (force unit A R / (6 pi z0^2))
 DMT_FORCE = 3 * np.pi / 4
 #: largest force change between traced points: this fraction of (DMT_FORCE + |F|)
 FORCE_RESOLUTION = 0.02
-#: largest nodal deformation change between traced points on the edge-following
-#: grid (z0); 0.2 on fixed grids. The edge crosses DRIFT nodes between remeshes,
-#: each node going from open (a few z0) to contact: a tighter limit would cost
-#: many points per node crossed
-EDGE_DU_MAX = 1.0
+#: on the edge-following grid, contact radius (in units of the grid's smallest
+#: band radius) from which the curve is traced in the contact radius
+#: (halfspace.edge_path) instead of the arclength
+A_SWITCH = 2.0
 
 
 @dataclass(frozen=True)
@@ -45,9 +46,36 @@ class StaticPath:
     unstable: list[Evaluation]
     n_points: int
     iterations: int
+    #: solves equilibria at a given h0 between two of the path's states
+    lander: Lander | None = None
 
 
-def _walk(problem, points, order, sense, tol, max_iter):
+class Lander:
+    """Equilibrium at a given drive h0 between two traced states.
+
+    Newton at fixed h0 from their interpolation; between two states of
+    the contact-radius trace (:mod:`halfspace.edge_path`, ids in
+    ``pinned``) a regula falsi on pinned-edge solves instead.
+    """
+
+    def __init__(self, problem: StepProblem, tol: float, max_iter: int, grid=None,
+                 pinned: set[int] | None = None) -> None:
+        self.problem, self.tol, self.max_iter = problem, tol, max_iter
+        self.grid, self.pinned = grid, pinned or set()
+
+    def at_h0(self, a: Evaluation, b: Evaluation, h0: float) -> Evaluation:
+        if id(a) in self.pinned and id(b) in self.pinned:
+            ev = land_pinned(self.problem, self.grid, a, b, h0, tol=self.tol,
+                             max_iter=self.max_iter)
+            self.pinned.add(id(ev))
+            return ev
+        w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
+        model, guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
+        return newton(self.problem.moved(model), guess, h0, tol=self.tol,
+                      max_iter=self.max_iter)[0]
+
+
+def _walk(lander: Lander, points, order, sense):
     """Stable path through ``points`` in ``order`` with h0 moving by ``sense``."""
     path: list[Evaluation] = []
     jumps = []
@@ -71,15 +99,14 @@ def _walk(problem, points, order, sense, tol, max_iter):
                 break
         if land_at is None:
             break  # the drive ends before another stable branch
-        seq = [points[i] for i in order]
-        landed, _ = land(problem, seq, land_at, h_jump, tol=tol, max_iter=max_iter)
+        landed = lander.at_h0(points[order[land_at - 1]].ev, points[order[land_at]].ev, h_jump)
         jumps.append((path[-1], landed))
         path.append(landed)
         k = land_at
     return path, jumps
 
 
-def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Evaluation]:
+def _refine_minimum(lander: Lander, path: list[Evaluation]) -> list[Evaluation]:
     """Insert the exact force minimum (the pull-off) between traced points.
 
     Golden-section search in h0 on the stable branch around the lowest
@@ -97,12 +124,9 @@ def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Eval
     bracket = (lo, path[k], hi)
 
     def solve(h0: float) -> Evaluation:
-        # guess: u interpolated linearly in h0 between the bracketing points
+        # from the bracketing points on the side of h0
         i = 0 if (h0 - path[k].h0) * (lo.h0 - path[k].h0) > 0 else 1
-        a, b = bracket[i], bracket[i + 1]
-        w = (h0 - a.h0) / (b.h0 - a.h0)
-        return newton(problem.on_grid_of(b), between(a, b, w), h0, tol=tol,
-                      max_iter=max_iter)[0]
+        return lander.at_h0(bracket[i], bracket[i + 1], h0)
 
     a, b = lo.h0, hi.h0
     c, d = b - golden * (b - a), a + golden * (b - a)
@@ -125,7 +149,7 @@ def _refine_minimum(problem, path: list[Evaluation], tol, max_iter) -> list[Eval
     return path[:insert] + [best] + path[insert:]
 
 
-def with_levels(problem, path: list[Evaluation], levels: np.ndarray, tol, max_iter):
+def with_levels(lander: Lander, path: list[Evaluation], levels: np.ndarray):
     """``path`` with exact equilibria inserted where h0 crosses ``levels``.
 
     Between consecutive path points (never across a jump, where h0 does
@@ -137,10 +161,8 @@ def with_levels(problem, path: list[Evaluation], levels: np.ndarray, tol, max_it
         lo, hi = sorted((a.h0, b.h0))
         inside = levels[(levels > lo + 1e-9) & (levels < hi - 1e-9)]
         for level in sorted(inside, key=lambda x: abs(x - a.h0)):
-            w = (level - a.h0) / (b.h0 - a.h0)
             try:
-                out.append(newton(problem.on_grid_of(b), between(a, b, w), level, tol=tol,
-                                  max_iter=max_iter)[0])
+                out.append(lander.at_h0(a, b, level))
             except NewtonFailure:
                 continue
         out.append(b)
@@ -169,16 +191,30 @@ def static_path(
     def reached(point: CurvePoint) -> bool:
         return point.stable and point.h0 <= h0_turn
 
-    points = trace(problem, start, -1.0, reached, ds=0.05, ds_max=4 * dh0_max,
-                   dh0_max=dh0_max, du_max=0.2 if grid is None else EDGE_DU_MAX, dforce_max=FORCE_RESOLUTION * DMT_FORCE,
+    def reached_or_contact(point: CurvePoint) -> bool:
+        return reached(point) or contact_edge(point.ev) >= A_SWITCH * grid.min_scale
+
+    dforce = FORCE_RESOLUTION * DMT_FORCE
+    points = trace(problem, start, -1.0, reached if grid is None else reached_or_contact,
+                   ds=0.05, ds_max=4 * dh0_max, dh0_max=dh0_max, du_max=0.2, dforce_max=dforce,
                    force_scale=DMT_FORCE, tol=tol, grid=grid)
+    pinned: set[int] = set()
+    if grid is not None and not reached(points[-1]):
+        # in contact: on along the contact radius, the edge pinned on a node
+        more = trace_in_radius(problem, grid, points[-1].ev, contact_edge(points[-1].ev),
+                               reached, dh0_max=dh0_max, dforce_max=dforce,
+                               force_scale=DMT_FORCE, tol=tol, max_iter=max_iter)
+        # the first is the switch point re-solved pinned (its stability unknown)
+        pinned = {id(p.ev) for p in more[1:]}
+        points = points + more[1:]
+    lander = Lander(problem, tol, max_iter, grid, pinned)
     # land exactly on the turning point
-    end, _ = land(problem, points, len(points) - 1, h0_turn, tol=tol, max_iter=max_iter)
+    end = lander.at_h0(points[-2].ev, points[-1].ev, h0_turn)
     points[-1] = CurvePoint(end, points[-1].tangent_u, points[-1].tangent_h0, True, 0)
     idx = list(range(len(points)))
-    approach, jumps_in = _walk(problem, points, idx, -1.0, tol, max_iter)
-    retract, jumps_out = _walk(problem, points, idx[::-1], +1.0, tol, max_iter)
-    retract = _refine_minimum(problem, retract, tol, max_iter)
+    approach, jumps_in = _walk(lander, points, idx, -1.0)
+    retract, jumps_out = _walk(lander, points, idx[::-1], +1.0)
+    retract = _refine_minimum(lander, retract)
     jumps = [("in", a, b) for a, b in jumps_in] + [("out", a, b) for a, b in jumps_out]
     return StaticPath(
         approach=approach,
@@ -187,4 +223,5 @@ def static_path(
         unstable=[p.ev for p in points if not p.stable],
         n_points=len(points),
         iterations=sum(p.iterations for p in points),
+        lander=lander,
     )
