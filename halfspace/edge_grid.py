@@ -31,15 +31,15 @@ Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from halfspace.model import Model
 
-__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "contact_edge", "FixedGrid", "MovingGrid", "feature_radius",
-           "reference_nodes", "transfer"]
+__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "contact_edge",
+           "feature_radius", "reference_nodes", "to_frame", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
 BAND = 24
@@ -137,6 +137,19 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     return out
 
 
+def to_frame(u: np.ndarray, model: Model, target: Model) -> np.ndarray:
+    """Nodal values on ``model`` in the stretched frame of ``target``.
+
+    Index by index when both scale one reference grid (values at equal
+    ``rho = r / band_centre``), else transferred in ``rho``. Predictors
+    and step-error estimates compare states in this frame, where the edge
+    does not move.
+    """
+    if model.GT is target.GT:
+        return u
+    return transfer(u, model.r / model.band_centre, target.r / target.band_centre)
+
+
 def contact_edge(ev) -> float:
     """Contact radius (ell) of a state: largest r with gap < 1.1 z0 (0 if none)."""
     gap, r = ev.gap, ev.model.r
@@ -208,7 +221,7 @@ class MovingGrid:
             #: reference nodes in units of the edge radius (edge at rho = 1)
             self.rho = reference_nodes(self.spec, scale)
             self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
-            self._ref = self._build(scale * self.rho)
+            self._ref = replace(self._build(scale * self.rho), band_centre=scale)
             self._ref_scale = scale
             self.n_kernel_builds += 1
             self.max_nodes = max(self.max_nodes, self._ref.n)

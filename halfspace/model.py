@@ -134,6 +134,8 @@ class Model:
     kernel_scale: float = 1.0
     #: fused ``[G, T_tail]`` (unscaled); computed when not given
     GT: np.ndarray | None = None
+    #: edge-following grids: radius (ell) of the band-centre node (rho = 1)
+    band_centre: float = 0.0
 
     def __post_init__(self) -> None:
         # fused operators for the inner loop: nodes then tail quadrature points
@@ -170,6 +172,7 @@ class Model:
             r=self.r * factor, G=self.G, weights=self.weights * factor**2,
             s_tail=self.s_tail * factor, T_tail=self.T_tail, w_tail=self.w_tail * factor**2,
             order=self.order, kernel_scale=self.kernel_scale * factor, GT=self.GT,
+            band_centre=self.band_centre * factor,
         )
 
     def settings(self) -> dict:

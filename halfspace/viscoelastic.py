@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from halfspace.continuation import land, trace
+from halfspace.edge_grid import DRIFT, FixedGrid, contact_edge, to_frame, transfer
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
 from vecontact.errors import SolverError
@@ -114,30 +115,48 @@ class ViscoelasticStepper:
     stats: dict = field(default_factory=lambda: {
         "n_rejected": 0, "n_newton": 0, "n_continuation_jumps": 0, "n_failed_newton": 0})
 
+    grid: object = None  # FixedGrid | MovingGrid; None = the fixed grid of ``model``
+
+    def __post_init__(self) -> None:
+        if self.grid is None:
+            self.grid = FixedGrid(self.model)
+        self.stats["n_grid_moves"] = 0
+
     @property
     def c_inf(self) -> float:
         return self.c0 + float(self.ck.sum())
 
     def relaxed(self, h0: float) -> _State:
-        """Fully relaxed equilibrium at h0 (static solution with c_inf)."""
-        n = self.model.n
-        problem = StepProblem(self.model, self.c_inf, np.zeros(n))
-        try:
-            ev, _ = newton(problem, np.zeros(n), h0, tol=self.newton_tol, max_iter=self.max_iter)
-        except NewtonFailure as exc:
-            raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
-                              t=0.0, h0=h0 * self.model.z0) from None
+        """Fully relaxed equilibrium at h0 (static solution with c_inf).
+
+        On a moving grid, re-solved on the grid the solution asks for until
+        it stays put.
+        """
+        model, u = self.grid.model, None
+        for _ in range(8):
+            problem = StepProblem(model, self.c_inf, np.zeros(model.n))
+            guess = np.zeros(model.n) if u is None else u
+            try:
+                ev, _ = newton(problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter)
+            except NewtonFailure as exc:
+                raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
+                                  t=0.0, h0=h0 * self.model.z0) from None
+            new = self.grid.model_for(ev)
+            if new is model:
+                break
+            u, model = transfer(ev.u, model.r, new.r), new
         return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
 
     def _problem(self, state: _State, dt: float) -> tuple[StepProblem, tuple]:
+        model = state.ev.model
         if len(self.ck) == 0:
-            return StepProblem(self.model, self.c0, np.zeros(self.model.n)), ()
+            return StepProblem(model, self.c0, np.zeros(model.n)), ()
         x = dt / self.tauk
         e = np.exp(-x)
         phi = -np.expm1(-x) / x
         c_eff = self.c0 + float(self.ck @ (1 - phi))
         hist = e[:, None] * state.v + (self.ck * (phi - e))[:, None] * state.ev.q[None, :]
-        return StepProblem(self.model, c_eff, -hist.sum(axis=0)), (e, phi, hist)
+        return StepProblem(model, c_eff, -hist.sum(axis=0)), (e, phi, hist)
 
     def _advance(self, state: _State, coeffs: tuple, ev: Evaluation, t: float) -> _State:
         if not coeffs:
@@ -145,6 +164,57 @@ class ViscoelasticStepper:
         e, phi, hist = coeffs
         v = hist + (self.ck * (1 - phi))[:, None] * ev.q[None, :]
         return _State(t, ev, v)
+
+    def moved(self, state: _State, model) -> _State:
+        """The state on another grid: deformation and Kelvin-Voigt history
+        transferred by spline in r (they are material fields), the gap,
+        pressure and q recomputed from the deformation."""
+        if model is state.ev.model:
+            return state
+        r_old = state.ev.model.r
+        u = transfer(state.ev.u, r_old, model.r)
+        ev = StepProblem(model, self.c0, np.zeros(model.n)).evaluate(u, state.ev.h0)
+        return _State(state.t, ev, transfer(state.v, r_old, model.r))
+
+    def solve_step(self, state: _State, dt: float, h0: float, guess: np.ndarray,
+                   cache: FactorCache | None = None):
+        """One implicit step from ``state`` over ``dt`` to the drive ``h0``.
+
+        Returns ``(problem, coeffs, ev, info)``: the step problem (history
+        fixed), what :meth:`_advance` needs, the converged state and the
+        Newton info. Raises :class:`NewtonFailure` when Newton fails or
+        lands on an unstable equilibrium. The slope of the force against
+        h0 at fixed history is :func:`force_slope` of ``(problem, ev)``.
+        """
+        problem, coeffs = self._problem(state, dt)
+        ev, info = newton(problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter,
+                          cache=cache)
+        if info["det_sign"] < 0:
+            raise NewtonFailure("converged to an unstable equilibrium")
+        return problem, coeffs, ev, info
+
+    def _grid_for_step(self, state: _State, edges: list[tuple[float, float]], t_new: float):
+        """The grid of the next step: the moving grid follows the predicted edge.
+
+        In contact the band centre is put at the edge extrapolated linearly
+        in time from the last two steps (so the edge stays at the same rho
+        from step to step and the fields vary smoothly there); before
+        contact the neck rule of :meth:`MovingGrid.model_for`.
+        """
+        grid = self.grid
+        if grid.kind != "edge":
+            return state.ev.model
+        a_now = contact_edge(state.ev)
+        if a_now <= 0:
+            return grid.model_for(state.ev)
+        a_pred = a_now
+        if len(edges) >= 2 and edges[-1][0] > edges[-2][0]:
+            (t1, a1), (t2, a2) = edges[-2], edges[-1]
+            a_pred = a2 + (a2 - a1) * (t_new - t2) / (t2 - t1)
+        target = max(a_pred, grid.min_scale)
+        if target == state.ev.model.band_centre:
+            return state.ev.model
+        return grid.at_edge(target)
 
     def _jump(self, state: _State, dt: float, h0_next: float):
         """Carry the state across a fold of the step problem by continuation."""
@@ -157,12 +227,17 @@ class ViscoelasticStepper:
         def passed(point) -> bool:
             return point.stable and (point.h0 - h0_next) * sense >= 0
 
+        moving = self.grid if self.grid.kind == "edge" else None
         points = trace(problem, start, sense, passed, ds=0.02, ds_max=0.5,
                        dh0_max=abs(h0_next - state.ev.h0) + 0.5, du_max=0.5,
-                       tol=self.newton_tol)
+                       tol=self.newton_tol, grid=moving)
         ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
                         max_iter=self.max_iter)
         self.stats["n_continuation_jumps"] += 1
+        if ev.model is not state.ev.model:
+            # landed on another grid: the step again from the transferred state
+            state = self.moved(state, ev.model)
+            problem, coeffs, ev, info = self.solve_step(state, dt, h0_next, ev.u)
         return problem, coeffs, ev, info
 
     def run(
@@ -190,7 +265,9 @@ class ViscoelasticStepper:
         dh0_cap = self.fixed_dh0 or self.max_dh0
         rate = abs(rate_of_t(0.0))
         dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
-        past: list[tuple[float, np.ndarray]] = []  # (t, u) since the last corner
+        past: list[tuple] = []  # (t, u, model) since the last corner
+        edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
+        misses = 0  # retries of this step because the edge left the band centre
         k_break = 0
         cache = FactorCache()
         while state.t < t_end * (1 - 1e-14):
@@ -206,16 +283,17 @@ class ViscoelasticStepper:
                 dt = t_break - state.t  # land on the break, no sliver before it
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
-            guess, linear = _predict(past + [(state.t, state.ev.u)], t_new)
-            if np.any(h0_new + 0.5 * self.model.r**2 - guess < 0.5 * state.ev.gap):
+            model = self._grid_for_step(state, edges, t_new)
+            if model is not state.ev.model:
+                state = self.moved(state, model)
+                self.stats["n_grid_moves"] += 1
+            guess, linear = _predict([(t, to_frame(u, m, model)) for t, u, m in past]
+                                     + [(state.t, state.ev.u)], t_new)
+            if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
                 guess = state.ev.u  # extrapolation would close the gap: start from here
-            problem, coeffs = self._problem(state, dt)
             jumped = False
             try:
-                ev, info = newton(problem, guess, h0_new, tol=self.newton_tol,
-                                  max_iter=self.max_iter, cache=cache)
-                if info["det_sign"] < 0:
-                    raise NewtonFailure("converged to an unstable equilibrium")
+                problem, coeffs, ev, info = self.solve_step(state, dt, h0_new, guess, cache)
             except NewtonFailure as exc:
                 self.stats["n_failed_newton"] += 1
                 if dt * rate > 1e-6 and self.fixed_dh0 is None:
@@ -232,6 +310,17 @@ class ViscoelasticStepper:
                         f"continuation failed too ({exc2})",
                         t=state.t * to_si_time, h0=state.ev.h0 * to_si_length,
                     ) from None
+            if self.grid.kind == "edge" and not jumped and misses < 3:
+                a_new = contact_edge(ev)
+                fine = self.grid.spec.fine * model.kernel_scale
+                if a_new > 0 and abs(max(a_new, self.grid.min_scale) - model.band_centre) > (
+                        DRIFT * fine):
+                    # the edge left the band centre: redo the step on a grid at it
+                    self.stats["n_rejected"] += 1
+                    misses += 1
+                    edges = [(state.t, contact_edge(state.ev)), (t_new, a_new)]
+                    continue
+            misses = 0
             self.stats["n_newton"] += info["iterations"]
             # relative to the deformation while it is below z0 (precontact bulges)
             tol = self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
@@ -245,7 +334,8 @@ class ViscoelasticStepper:
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             restart = at_corner or jumped
-            past = [] if restart else (past + [(state.t, state.ev.u)])[-2:]
+            past = [] if restart else (past + [(state.t, state.ev.u, state.ev.model)])[-2:]
+            edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
             state = new_state
             if progress is not None:
                 progress(state.t / t_end)

@@ -1,0 +1,201 @@
+r"""Static contact curves parametrized by the contact radius (model units).
+
+On the edge-following grid (:mod:`halfspace.edge_grid`) the static curve in
+contact is traced in the contact radius ``a`` instead of the arclength:
+every point lives on the reference grid scaled to ``lambda = a``, with the
+contact edge pinned on the band-centre node ``k``,
+
+.. math::
+
+    F(u; h_0) = 0, \qquad h_0 + r_k^2/2 - u_k = 1.1 \quad (r_k = a),
+
+solved by Newton for ``(u, h0)`` (bordered Jacobian ``[[J, dF/dh0],
+[-e_k^T, 1]]``). Why: the fields in the stretched coordinate ``rho = r/a``
+vary smoothly with ``a``, while on any grid that stays put between points
+the edge crosses nodes, each crossing a kink of the discrete curve that
+caps the step at a fraction of the node spacing. Here the predictor (the
+nodal fields extrapolated in ``a`` at fixed ``rho``) is accurate and the
+step is limited by the physics (h0 and force changes). A JKR-like curve is
+a graph over ``a``, so no arclength is needed; a point is stable under
+drive control exactly when h0 decreases as ``a`` grows
+(``d delta / d a > 0`` in JKR terms).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.linalg import lu_factor
+
+from halfspace.continuation import CurvePoint
+from halfspace.edge_grid import EDGE_GAP, MovingGrid, transfer
+from halfspace.equilibrium import (
+    CHORD_CONTRACTION,
+    Evaluation,
+    NewtonFailure,
+    StepProblem,
+    lu_solve,
+    max_step_fraction,
+)
+
+__all__ = ["contact_edge_of", "land_pinned", "pinned_between", "trace_in_radius"]
+
+
+def _pinned_newton(problem: StepProblem, k: int, u: np.ndarray, h0: float, *, tol: float,
+                   max_iter: int) -> tuple[Evaluation, int]:
+    """Newton on ``[F(u; h0) = 0, gap_k = EDGE_GAP]`` from (u, h0)."""
+    n = len(u)
+    rk2 = 0.5 * problem.model.r[k] ** 2
+    lu, previous = None, None
+    for it in range(1, max_iter + 1):
+        ev = problem.evaluate(u, h0)
+        rhs = np.append(ev.residual, h0 + rk2 - u[k] - EDGE_GAP)
+        if lu is None:
+            J, dF_dh0 = problem.jacobian(ev)
+            A = np.zeros((n + 1, n + 1))
+            A[:n, :n], A[:n, n], A[n, k], A[n, n] = J, dF_dh0, -1.0, 1.0
+            lu = lu_factor(A, check_finite=False)
+        dz = -lu_solve(lu, rhs)
+        size = float(np.abs(dz).max())
+        if previous is not None and size > CHORD_CONTRACTION * previous:
+            lu, previous = None, None  # poor contraction: refactor at this iterate
+            continue
+        alpha = max_step_fraction(ev.gap, dz[:n] - dz[n])
+        u, h0 = u + alpha * dz[:n], h0 + alpha * dz[n]
+        ratio = min(size / previous, 0.9) if previous else 0.0
+        remaining = size * ratio / (1 - ratio) if previous else size
+        if alpha == 1.0 and remaining < tol:
+            return problem.evaluate(u, h0), it
+        previous = size if alpha == 1.0 else None
+        if alpha < 1.0:
+            lu = None
+    raise NewtonFailure(f"pinned-edge Newton did not converge at a = {problem.model.r[k]:.6g}")
+
+
+def trace_in_radius(
+    problem: StepProblem,
+    grid: MovingGrid,
+    start: Evaluation,
+    a_start: float,
+    stop: Callable[[CurvePoint], bool],
+    *,
+    dh0_max: float,
+    dforce_max: float,
+    force_scale: float,
+    tol: float,
+    max_iter: int = 25,
+    max_points: int = 20000,
+) -> list[CurvePoint]:
+    """Points of the contact curve for ``a`` increasing from ``a_start``.
+
+    ``start`` is an equilibrium near contact radius ``a_start`` (ell) on
+    any grid; the first point is it re-solved with the edge pinned at
+    ``a_start``. Steps in ``a`` grow by 1.5 after easy solves and halve when
+    Newton fails or h0 moves by more than ``dh0_max`` or the force by more
+    than ``dforce_max (1 + |F| / force_scale)``. Stops after the point for
+    which ``stop(point)`` is true.
+    """
+    model = grid.at_edge(a_start)
+    prob = problem.moved(model)
+    u0 = transfer(start.u, start.model.r, model.r)
+    ev, its = _pinned_newton(prob, grid.edge_index, u0, start.h0, tol=tol, max_iter=max_iter)
+    points = [CurvePoint(ev, np.zeros(model.n), -1.0, True, its)]
+    # the history in the stretched frame: (a, u at fixed rho indices, h0)
+    past = [(a_start, ev.u, ev.h0)]
+    a, da = a_start, 0.02 * a_start
+    while len(points) < max_points:
+        a_new = a + da
+        rho_old = grid.rho
+        model = grid.at_edge(a_new)
+        if grid.rho is not rho_old:  # operators rebuilt: the history onto the new rho
+            past = [(ap, transfer(up, rho_old, grid.rho), hp) for ap, up, hp in past]
+        k = grid.edge_index
+        prob = problem.moved(model)
+        if len(past) >= 2:
+            (a1, u1, h1), (a2, u2, h2) = past[-2], past[-1]
+            w = (a_new - a2) / (a2 - a1)
+            guess_u, guess_h = u2 + w * (u2 - u1), h2 + w * (h2 - h1)
+        else:
+            guess_u, guess_h = past[-1][1], past[-1][2]
+        cur = points[-1].ev
+        try:
+            ev, its = _pinned_newton(prob, k, guess_u, guess_h, tol=tol, max_iter=max_iter)
+            too_far = (abs(ev.h0 - cur.h0) > dh0_max
+                       or abs(ev.force - cur.force) > dforce_max * (1 + abs(cur.force)
+                                                                      / force_scale))
+        except NewtonFailure:
+            too_far, its = True, max_iter
+        if too_far:
+            da *= 0.5
+            if da < 1e-9 * a:
+                raise NewtonFailure(f"contact-radius continuation stalled at a = {a:.6g}")
+            continue
+        stable = ev.h0 < cur.h0  # pushing in grows the contact
+        point = CurvePoint(ev, np.zeros(model.n), -1.0 if stable else 1.0, stable, its)
+        points.append(point)
+        past = (past + [(a_new, ev.u, ev.h0)])[-2:]
+        a = a_new
+        if stop(point):
+            return points
+        if its <= 4:
+            da *= 1.5
+    raise NewtonFailure(f"contact-radius continuation exceeded {max_points} points")
+
+
+def pinned_between(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
+                   w: float, *, tol: float, max_iter: int) -> Evaluation:
+    """The pinned-edge equilibrium at ``(1 - w) a_a + w a_b`` (contact radii).
+
+    Guess: the two states interpolated in the stretched coordinate
+    ``rho = r / a`` (each is pinned, so its edge sits at rho = 1).
+    """
+    ea, eb = contact_edge_of(a), contact_edge_of(b)
+    edge = ea + w * (eb - ea)
+    model = grid.at_edge(edge)
+    rho = model.r / edge
+    ua = transfer(a.u, a.model.r / ea, rho)
+    ub = transfer(b.u, b.model.r / eb, rho)
+    ev, _ = _pinned_newton(problem.moved(model), grid.edge_index, ua + w * (ub - ua),
+                           a.h0 + w * (b.h0 - a.h0), tol=tol, max_iter=max_iter)
+    return ev
+
+
+def contact_edge_of(ev: Evaluation) -> float:
+    """The pinned edge radius of a state from :func:`trace_in_radius` (ell)."""
+    return float(ev.model.r[np.argmin(np.abs(ev.gap - EDGE_GAP))])
+
+
+def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
+                h0: float, *, tol: float, max_iter: int) -> Evaluation:
+    """The pinned equilibrium with drive ``h0`` between two pinned states.
+
+    Regula falsi (Illinois) in the contact radius on ``h0(a)``: pinned
+    solves are well conditioned, while Newton at fixed h0 is not for a
+    large soft contact (the edge position is a near-null mode of the
+    drive-controlled Jacobian: its restoring stiffness is ~x_edge/a of the
+    local one). Converged when h0 is within ``tol`` (z0) of the target.
+    """
+    lo, hi = (0.0, a.h0 - h0), (1.0, b.h0 - h0)
+    if lo[1] == 0:
+        return a
+    if hi[1] == 0:
+        return b
+    side = 0
+    for _ in range(60):
+        w = lo[0] - lo[1] * (hi[0] - lo[0]) / (hi[1] - lo[1])
+        ev = pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
+        f = ev.h0 - h0
+        if abs(f) < tol:
+            return ev
+        if f * lo[1] > 0:
+            lo = (w, f)
+            if side == -1:
+                hi = (hi[0], hi[1] / 2)
+            side = -1
+        else:
+            hi = (w, f)
+            if side == 1:
+                lo = (lo[0], lo[1] / 2)
+            side = 1
+    raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0 between the points")
