@@ -129,7 +129,8 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     if r_old is r_new or (len(r_old) == len(r_new) and np.array_equal(r_old, r_new)):
         return np.array(values, copy=True)
     values = np.asarray(values, dtype=float)
-    spline = CubicSpline(r_old, values, axis=-1, bc_type=((1, 0.0), "not-a-knot"))
+    spline = CubicSpline(r_old, values, axis=-1,
+                         bc_type=((1, np.zeros(values.shape[:-1])), "not-a-knot"))
     inside = r_new <= r_old[-1]
     out = np.empty(values.shape[:-1] + (len(r_new),))
     out[..., inside] = spline(r_new[inside])

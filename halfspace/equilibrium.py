@@ -213,7 +213,7 @@ def newton(
     if not np.all(ev.gap > 0):
         raise NewtonFailure("the initial guess closes the gap")
     merit = ev.residual @ ev.residual  # Armijo on |F|_2^2: Newton is a descent direction
-    fresh = cache.lu is None
+    fresh = cache.lu is None or cache.lu[0].shape[0] != len(ev.u)  # none, or another grid's
     if fresh:
         cache.factor(problem.jacobian(ev)[0])
     previous = None

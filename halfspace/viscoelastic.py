@@ -265,7 +265,7 @@ class ViscoelasticStepper:
         dh0_cap = self.fixed_dh0 or self.max_dh0
         rate = abs(rate_of_t(0.0))
         dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
-        past: list[tuple] = []  # (t, u, model) since the last corner
+        past: list[tuple] = []  # (t, state) since the last corner
         edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
         misses = 0  # retries of this step because the edge left the band centre
         k_break = 0
@@ -287,8 +287,10 @@ class ViscoelasticStepper:
             if model is not state.ev.model:
                 state = self.moved(state, model)
                 self.stats["n_grid_moves"] += 1
-            guess, linear = _predict([(t, to_frame(u, m, model)) for t, u, m in past]
-                                     + [(state.t, state.ev.u)], t_new)
+            # predictor and step error in the stretched frame of the moving grid
+            recent = past + [(state.t, state.ev)]
+            guess, linear = _predict([(t, to_frame(e.u, e.model, model)) for t, e in recent],
+                                     t_new)
             if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
                 guess = state.ev.u  # extrapolation would close the gap: start from here
             jumped = False
@@ -324,6 +326,8 @@ class ViscoelasticStepper:
             self.stats["n_newton"] += info["iterations"]
             # relative to the deformation while it is below z0 (precontact bulges)
             tol = self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
+            if jumped or ev.model is not model:
+                linear = None  # a jump restarts the extrapolation (and may change grid)
             err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
             adaptive = self.fixed_dh0 is None
             if adaptive and linear is not None and not jumped and err > 4 * tol:
@@ -334,7 +338,7 @@ class ViscoelasticStepper:
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             restart = at_corner or jumped
-            past = [] if restart else (past + [(state.t, state.ev.u, state.ev.model)])[-2:]
+            past = [] if restart else (past + [(state.t, state.ev)])[-2:]
             edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
             state = new_state
             if progress is not None:
