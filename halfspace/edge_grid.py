@@ -52,8 +52,10 @@ REBUILD = 2.0
 #: sits inside the band (tiny contacts exist only on the unstable branch
 #: right after the first touch)
 MIN_SCALE_BANDS = 2.0
-#: largest spacing inside the contact, relative to the contact radius
-INTERIOR_SPACING = 0.01
+#: largest spacing inside the contact, relative to the contact radius, per
+#: unit of (growth - 1): 0.01 at the default growth 1.1, so that refining the
+#: growth refines the interior too
+INTERIOR_PER_GROWTH = 0.1
 #: contact gap level (z0) defining the edge, as in vecontact.observables
 EDGE_GAP = 1.1
 #: before contact: remesh when the neck radius has changed by this fraction
@@ -87,23 +89,24 @@ def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
 
     Marching with the spacing field ``min(edge, neck)``: ``edge`` is the
     fine spacing on ``band`` nodes each side of ``rho = 1``, growing by
-    ``growth`` per node away from it (inside capped at
-    ``INTERIOR_SPACING``); ``neck`` keeps the precontact resolution
-    ``INTERIOR_SPACING pre_scale`` up to ``pre_scale`` and grows beyond.
+    ``growth`` per node away from it (inside capped at ``interior =
+    INTERIOR_PER_GROWTH (growth - 1)``); ``neck`` keeps the precontact
+    resolution ``interior pre_scale`` up to ``pre_scale`` and grows beyond.
     Covers ``rho <= REBUILD extent / a_ref`` so that every scale down to
     ``a_ref / REBUILD`` still reaches the extent. A loop over nodes, run
     only when the operators are rebuilt.
     """
     eps = spec.fine / a_ref
     g = spec.growth - 1.0
+    interior = INTERIOR_PER_GROWTH * g
     band = spec.band * eps
-    neck = INTERIOR_SPACING * spec.pre_scale / a_ref
+    neck = interior * spec.pre_scale / a_ref
     r_neck = spec.pre_scale / a_ref
 
     def spacing(rho: float) -> float:
         edge = eps + g * max(0.0, abs(rho - 1.0) - band)
         if rho < 1.0:
-            edge = min(edge, max(eps, INTERIOR_SPACING))
+            edge = min(edge, max(eps, interior))
         return min(edge, max(neck + g * max(0.0, rho - r_neck), eps))
 
     inward = [1.0]

@@ -133,6 +133,10 @@ def trace_in_radius(
             continue
         stable = ev.h0 < cur.h0  # pushing in grows the contact
         point = CurvePoint(ev, np.zeros(model.n), -1.0 if stable else 1.0, stable, its)
+        if len(points) >= 2 and stable != points[-1].stable:
+            # a fold (jump point) between points[-2] and this one: insert it exactly
+            points.append(_fold(problem, grid, points[-2].ev, ev, maximum=stable, tol=tol,
+                                max_iter=max_iter))
         points.append(point)
         past = (past + [(a_new, ev.u, ev.h0)])[-2:]
         a = a_new
@@ -141,6 +145,39 @@ def trace_in_radius(
         if its <= 4:
             da *= 1.5
     raise NewtonFailure(f"contact-radius continuation exceeded {max_points} points")
+
+
+def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: float,
+          max_iter: int) -> CurvePoint:
+    """The extremum of h0 in the contact radius between two pinned states.
+
+    Golden-section search on pinned solves; the fold ends the stable
+    branch (the point of a jump), so it is returned as stable. Without
+    it, the last traced stable point would stand for the fold, and the
+    force there (the pull-off at moderate mu) would depend on the step.
+    """
+    sign = 1.0 if maximum else -1.0
+    golden = (np.sqrt(5) - 1) / 2
+    lo, hi = 0.0, 1.0
+    c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
+
+    def solve(w: float) -> Evaluation:
+        return pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
+
+    fc, fd = solve(c), solve(d)
+    for _ in range(40):
+        if hi - lo < 1e-4:
+            break
+        if sign * fc.h0 > sign * fd.h0:
+            hi, d, fd = d, c, fc
+            c = hi - golden * (hi - lo)
+            fc = solve(c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + golden * (hi - lo)
+            fd = solve(d)
+    best = fc if sign * fc.h0 > sign * fd.h0 else fd
+    return CurvePoint(best, np.zeros(best.model.n), 0.0, True, 0)
 
 
 def pinned_between(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
