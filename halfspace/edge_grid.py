@@ -38,7 +38,7 @@ from scipy.interpolate import CubicSpline
 
 from halfspace.model import Model
 
-__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "contact_edge",
+__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned", "contact_edge",
            "feature_radius", "reference_nodes", "to_frame", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
@@ -152,6 +152,27 @@ def to_frame(u: np.ndarray, model: Model, target: Model) -> np.ndarray:
     if model.GT is target.GT:
         return u
     return transfer(u, model.r / model.band_centre, target.r / target.band_centre)
+
+
+def aligned(ev, model: Model, band_width: float) -> np.ndarray:
+    """The deformation of ``ev`` at the points of ``model`` that correspond.
+
+    Near the band centre a point corresponds at the same offset from the
+    centre (the edge does not move), inside the contact at the same
+    ``r / centre`` (the axis stays put), and far outside at the same r:
+    the shift ``(c_ev - c) w(r)`` with ``w = r / c`` inside and
+    ``1 / (1 + (r - c) / band_width)`` outside. Step predictors and error
+    estimates compare states in this frame: in the purely stretched frame
+    the far field moves by ``rho`` times the centre's step-to-step jitter,
+    which no step size reduces.
+    """
+    if ev.model is model:
+        return ev.u
+    c, c_ev, r = model.band_centre, ev.model.band_centre, model.r
+    if c <= 0 or c_ev <= 0:
+        return transfer(ev.u, ev.model.r, r)
+    w = np.where(r <= c, r / c, 1.0 / (1.0 + (r - c) / band_width))
+    return transfer(ev.u, ev.model.r, r + (c_ev - c) * w)
 
 
 def contact_edge(ev) -> float:

@@ -211,7 +211,9 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
     solves are well conditioned, while Newton at fixed h0 is not for a
     large soft contact (the edge position is a near-null mode of the
     drive-controlled Jacobian: its restoring stiffness is ~x_edge/a of the
-    local one). Converged when h0 is within ``tol`` (z0) of the target.
+    local one). Converged when h0 is within ``10 tol`` (z0) of the target
+    (the pinned solves are converged to ``tol``, so h0 carries that noise)
+    or the bracket in the contact radius has closed to 1e-9 of the segment.
     """
     lo, hi = (0.0, a.h0 - h0), (1.0, b.h0 - h0)
     if lo[1] == 0:
@@ -223,7 +225,7 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
         w = lo[0] - lo[1] * (hi[0] - lo[0]) / (hi[1] - lo[1])
         ev = pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
         f = ev.h0 - h0
-        if abs(f) < tol:
+        if abs(f) < 10 * tol or hi[0] - lo[0] < 1e-9:
             return ev
         if f * lo[1] > 0:
             lo = (w, f)

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from halfspace.continuation import land, trace
-from halfspace.edge_grid import DRIFT, FixedGrid, contact_edge, to_frame, transfer
+from halfspace.edge_grid import DRIFT, FixedGrid, aligned, contact_edge, transfer
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
 from vecontact.errors import SolverError
@@ -193,6 +193,12 @@ class ViscoelasticStepper:
             raise NewtonFailure("converged to an unstable equilibrium")
         return problem, coeffs, ev, info
 
+    def _band_width(self, model) -> float:
+        """Half-width (ell) of the fine band of a model of the moving grid."""
+        if self.grid.kind != "edge":
+            return 1.0
+        return self.grid.spec.band * self.grid.spec.fine * model.kernel_scale
+
     def _grid_for_step(self, state: _State, edges: list[tuple[float, float]], t_new: float):
         """The grid of the next step: the moving grid follows the predicted edge.
 
@@ -287,10 +293,11 @@ class ViscoelasticStepper:
             if model is not state.ev.model:
                 state = self.moved(state, model)
                 self.stats["n_grid_moves"] += 1
-            # predictor and step error in the stretched frame of the moving grid
+            # predictor and step error in the frame of the moving grid that
+            # follows the edge (halfspace.edge_grid.aligned)
             recent = past + [(state.t, state.ev)]
-            guess, linear = _predict([(t, to_frame(e.u, e.model, model)) for t, e in recent],
-                                     t_new)
+            width = self._band_width(model)
+            guess, linear = _predict([(t, aligned(e, model, width)) for t, e in recent], t_new)
             if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
                 guess = state.ev.u  # extrapolation would close the gap: start from here
             jumped = False
