@@ -46,8 +46,9 @@ BAND = 24
 #: remesh when the edge has moved more than this many fine spacings
 DRIFT = 8
 #: rebuild the operators when the scale has changed by more than this factor
-#: (the edge spacing then stays within [1/2, 2] of its target)
-REBUILD = 2.0
+#: (the edge spacing then stays within [1/3, 3] of its target x_edge/4, at
+#: most 0.75 x_edge: finer than the 1.8 x_edge the fixed grid uses)
+REBUILD = 3.0
 #: smallest scale, in band widths (BAND fine spacings): a smaller contact
 #: sits inside the band (tiny contacts exist only on the unstable branch
 #: right after the first touch)

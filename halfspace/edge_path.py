@@ -39,6 +39,9 @@ from halfspace.equilibrium import (
     max_step_fraction,
 )
 
+#: on the unstable branch, h0 may change this many times ``dh0_max`` per point
+UNSTABLE_DH0_FACTOR = 8.0
+
 __all__ = ["contact_edge_of", "land_pinned", "pinned_between", "trace_in_radius"]
 
 
@@ -121,7 +124,10 @@ def trace_in_radius(
         cur = points[-1].ev
         try:
             ev, its = _pinned_newton(prob, k, guess_u, guess_h, tol=tol, max_iter=max_iter)
-            too_far = (abs(ev.h0 - cur.h0) > dh0_max
+            # the unstable branch is never a stable path point: it only has to
+            # carry the curve to the next fold, so h0 may move further there
+            cap = dh0_max * (1 if ev.h0 < cur.h0 else UNSTABLE_DH0_FACTOR)
+            too_far = (abs(ev.h0 - cur.h0) > cap
                        or abs(ev.force - cur.force) > dforce_max * (1 + abs(cur.force)
                                                                       / force_scale))
         except NewtonFailure:

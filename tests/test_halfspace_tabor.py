@@ -153,3 +153,23 @@ def test_out_of_reach_grid_is_refused_before_work():
     with pytest.raises(CaseError, match=r"numerics.dr: gives \d+ grid points: about .* GB.*"
                                         r"grid = 'edge'"):
         build_grid(case)
+
+
+def test_edge_grid_converges_at_tabor_2_7():
+    """Static pull-off at mu = 2.7 under refinement of the edge grid.
+
+    Each level halves the edge spacing ``dr`` and ``growth - 1`` (which
+    sets the interior spacing too). Measured: 1.039895, 1.038918, 1.038691
+    (observed order 2.1; linear pressure, O(dr^2)); a fourth level
+    (1.038499) shows a floor of ~2e-4 from what the levels do not refine
+    (the precontact neck grid, the continuation). The fixed graded grid
+    at 0.7 nm gives 1.03840.
+    """
+    fine = math.pi / 64 * 1e9 * Z0**2 / GAMMA / 4
+    values = [ratio(static_run(1e9, grid="edge", dr=fine * f, growth=1 + 0.1 * f))
+              for f in (2.0, 1.0, 0.5)]
+    d1, d2 = values[0] - values[1], values[1] - values[2]
+    assert d1 > 0 and d2 > 0
+    order = math.log2(d1 / d2)
+    assert 1.5 < order < 3.0
+    assert abs(values[1] - 1.0384) < 1e-3  # the default level vs the fine graded grid
