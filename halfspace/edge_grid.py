@@ -21,8 +21,11 @@ on the band centre and the nodal fields (deformation, Kelvin-Voigt
 history, the previous steps used for extrapolation) are transferred by a
 cubic spline (:func:`transfer`); they are resolved on both grids there,
 so the transfer error is that of the spline on the resolved field. The
-operators are rebuilt only when ``lambda`` leaves ``[a_ref / REBUILD,
-a_ref * REBUILD]`` (the fine spacing ``fine lambda / a_ref`` would drift
+operators are rebuilt only when ``lambda`` changes rung on the ladder
+``a_ref = NECK_START REBUILD^k`` (nearest rung in log scale), so the edge
+spacing ``fine lambda / a_ref`` stays within ``REBUILD^(+-1/2)`` of its
+target and is a function of ``lambda`` alone, not of the path's history
+(which keeps refinement studies clean); otherwise it would drift
 too far from its target). Before contact (no edge) the grid sits at the
 fixed scale ``pre_scale`` (a few ``sqrt(R z0)``: the neck).
 
@@ -31,6 +34,7 @@ Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -45,9 +49,8 @@ __all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned"
 BAND = 24
 #: remesh when the edge has moved more than this many fine spacings
 DRIFT = 8
-#: rebuild the operators when the scale has changed by more than this factor
-#: (the edge spacing then stays within [1/3, 3] of its target x_edge/4, at
-#: most 0.75 x_edge: finer than the 1.8 x_edge the fixed grid uses)
+#: ratio of the rungs of reference scales (the edge spacing then stays within
+#: [0.58, 1.73] of its target x_edge/4, at most 0.43 x_edge)
 REBUILD = 3.0
 #: smallest scale, in band widths (BAND fine spacings): a smaller contact
 #: sits inside the band (tiny contacts exist only on the unstable branch
@@ -94,7 +97,7 @@ def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
     INTERIOR_PER_GROWTH (growth - 1)``); ``neck`` keeps the precontact
     resolution ``interior pre_scale`` up to ``pre_scale`` and grows beyond.
     Covers ``rho <= REBUILD extent / a_ref`` so that every scale down to
-    ``a_ref / REBUILD`` still reaches the extent. A loop over nodes, run
+    ``a_ref / REBUILD`` (below the rung's lower end) still reaches the extent. A loop over nodes, run
     only when the operators are rebuilt.
     """
     eps = spec.fine / a_ref
@@ -209,6 +212,11 @@ def feature_radius(ev) -> tuple[float, bool]:
     return float(r[k] + (level - g0) / (g1 - g0) * (r[k + 1] - r[k])), False
 
 
+def _rung(scale: float) -> int:
+    """The rung of the reference-scale ladder nearest to ``scale`` (log scale)."""
+    return int(round(math.log(scale / NECK_START) / math.log(REBUILD)))
+
+
 class FixedGrid:
     """The grid of the fixed (uniform or graded) discretization: never moves."""
 
@@ -244,11 +252,12 @@ class MovingGrid:
 
     def _at(self, scale: float, rebuild: bool) -> Model:
         if rebuild:
+            ref_scale = NECK_START * REBUILD ** _rung(scale)
             #: reference nodes in units of the edge radius (edge at rho = 1)
-            self.rho = reference_nodes(self.spec, scale)
+            self.rho = reference_nodes(self.spec, ref_scale)
             self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
-            self._ref = replace(self._build(scale * self.rho), band_centre=scale)
-            self._ref_scale = scale
+            self._ref = replace(self._build(ref_scale * self.rho), band_centre=ref_scale)
+            self._ref_scale = ref_scale
             self.n_kernel_builds += 1
             self.max_nodes = max(self.max_nodes, self._ref.n)
         return self._ref.scaled(scale / self._ref_scale)
@@ -265,8 +274,7 @@ class MovingGrid:
 
     def at_edge(self, a: float) -> Model:
         """The grid with its band centre (node ``edge_index``) at radius ``a``."""
-        ratio = a / self._ref_scale
-        self.model = self._at(a, rebuild=not (1 / REBUILD <= ratio <= REBUILD))
+        self.model = self._at(a, rebuild=_rung(a) != _rung(self._ref_scale))
         return self.model
 
     def model_for(self, ev) -> Model:
@@ -284,8 +292,7 @@ class MovingGrid:
             tol = max(tol, PRE_DRIFT * lam)
         if abs(target - lam) <= tol:
             return self.model
-        ratio = target / self._ref_scale
-        self.model = self._at(target, rebuild=not (1 / REBUILD <= ratio <= REBUILD))
+        self.model = self._at(target, rebuild=_rung(target) != _rung(self._ref_scale))
         self.n_remeshes += 1
         return self.model
 

@@ -104,19 +104,20 @@ def trace_in_radius(
     u0 = transfer(start.u, start.model.r, model.r)
     ev, its = _pinned_newton(prob, grid.edge_index, u0, start.h0, tol=tol, max_iter=max_iter)
     points = [CurvePoint(ev, np.zeros(model.n), -1.0, True, its)]
-    # the history in the stretched frame: (a, u at fixed rho indices, h0)
-    past = [(a_start, ev.u, ev.h0)]
+    # the history in the stretched frame: (a, u at fixed rho indices, h0, rho)
+    past = [(a_start, ev.u, ev.h0, grid.rho)]
     a, da = a_start, 0.02 * a_start
     while len(points) < max_points:
         a_new = a + da
-        rho_old = grid.rho
         model = grid.at_edge(a_new)
-        if grid.rho is not rho_old:  # operators rebuilt: the history onto the new rho
-            past = [(ap, transfer(up, rho_old, grid.rho), hp) for ap, up, hp in past]
+        rho = grid.rho  # the reference of this point (a fold search may rebuild)
+        # operators rebuilt since: the history onto the new rho
+        past = [(ap, up if rp is rho else transfer(up, rp, rho), hp, rho)
+                for ap, up, hp, rp in past]
         k = grid.edge_index
         prob = problem.moved(model)
         if len(past) >= 2:
-            (a1, u1, h1), (a2, u2, h2) = past[-2], past[-1]
+            (a1, u1, h1, _), (a2, u2, h2, _) = past[-2], past[-1]
             w = (a_new - a2) / (a2 - a1)
             guess_u, guess_h = u2 + w * (u2 - u1), h2 + w * (h2 - h1)
         else:
@@ -144,7 +145,7 @@ def trace_in_radius(
             points.append(_fold(problem, grid, points[-2].ev, ev, maximum=stable, tol=tol,
                                 max_iter=max_iter))
         points.append(point)
-        past = (past + [(a_new, ev.u, ev.h0)])[-2:]
+        past = (past + [(a_new, ev.u, ev.h0, rho)])[-2:]
         a = a_new
         if stop(point):
             return points

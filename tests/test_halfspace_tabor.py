@@ -159,17 +159,16 @@ def test_edge_grid_converges_at_tabor_2_7():
     """Static pull-off at mu = 2.7 under refinement of the edge grid.
 
     Each level halves the edge spacing ``dr`` and ``growth - 1`` (which
-    sets the interior spacing too). Measured: 1.039895, 1.038918, 1.038691
-    (observed order 2.1; linear pressure, O(dr^2)); a fourth level
-    (1.038499) shows a floor of ~2e-4 from what the levels do not refine
-    (the precontact neck grid, the continuation). The fixed graded grid
-    at 0.7 nm gives 1.03840.
+    sets the interior spacing too). Measured: 1.038762, 1.038656,
+    1.038568: converged to ~1e-4, the floor of what the levels do not
+    refine (solver tolerances, the precontact neck grid), so no
+    asymptotic order shows; refining ``dr`` alone at growth 1.1 from
+    2 x_edge (3.1 nm: lattice trapping, four spurious jumps out, 1.0433)
+    to x_edge (1.03856) and x_edge/2 (1.03852) shows where the edge is
+    resolved. The fixed graded grid at 0.7 nm gives 1.03840.
     """
     fine = math.pi / 64 * 1e9 * Z0**2 / GAMMA / 4
     values = [ratio(static_run(1e9, grid="edge", dr=fine * f, growth=1 + 0.1 * f))
               for f in (2.0, 1.0, 0.5)]
-    d1, d2 = values[0] - values[1], values[1] - values[2]
-    assert d1 > 0 and d2 > 0
-    order = math.log2(d1 / d2)
-    assert 1.5 < order < 3.0
-    assert abs(values[1] - 1.0384) < 1e-3  # the default level vs the fine graded grid
+    assert max(values) - min(values) < 3e-4
+    assert abs(values[1] - 1.0384) < 5e-4  # the default level vs the fine graded grid
