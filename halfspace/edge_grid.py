@@ -52,6 +52,9 @@ DRIFT = 8
 #: ratio of the rungs of reference scales (the edge spacing then stays within
 #: [0.58, 1.73] of its target x_edge/4, at most 0.43 x_edge)
 REBUILD = 3.0
+#: reference operators kept (a few MB each): searches between traced points
+#: cross rung boundaries back and forth
+CACHED_RUNGS = 6
 #: smallest scale, in band widths (BAND fine spacings): a smaller contact
 #: sits inside the band (tiny contacts exist only on the unstable branch
 #: right after the first touch)
@@ -248,18 +251,26 @@ class MovingGrid:
         self.max_nodes = 0
         self._ref_scale = NECK_START  # a_ref of the current reference operators
         self._ref: Model | None = None
+        self._refs: dict[int, tuple] = {}  # rung -> (rho, reference model), LRU order
         self.model = self._at(NECK_START, rebuild=True)
 
     def _at(self, scale: float, rebuild: bool) -> Model:
         if rebuild:
-            ref_scale = NECK_START * REBUILD ** _rung(scale)
+            rung = _rung(scale)
+            if rung not in self._refs:
+                ref_scale = NECK_START * REBUILD**rung
+                rho = reference_nodes(self.spec, ref_scale)
+                ref = replace(self._build(ref_scale * rho), band_centre=ref_scale)
+                self._refs[rung] = (rho, ref)
+                self.n_kernel_builds += 1
+                self.max_nodes = max(self.max_nodes, ref.n)
+                if len(self._refs) > CACHED_RUNGS:
+                    self._refs.pop(next(iter(self._refs)))
+            self._refs[rung] = self._refs.pop(rung)  # most recently used last
             #: reference nodes in units of the edge radius (edge at rho = 1)
-            self.rho = reference_nodes(self.spec, ref_scale)
+            self.rho, self._ref = self._refs[rung]
             self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
-            self._ref = replace(self._build(ref_scale * self.rho), band_centre=ref_scale)
-            self._ref_scale = ref_scale
-            self.n_kernel_builds += 1
-            self.max_nodes = max(self.max_nodes, self._ref.n)
+            self._ref_scale = self._ref.band_centre
         return self._ref.scaled(scale / self._ref_scale)
 
     @property

@@ -133,7 +133,7 @@ def _solve_static(case: Case, grid, started: float, progress) -> Result:
     path = static_path(problem, case.drive.start / z0, case.drive.turn / z0,
                        tol=num.newton_tol, max_iter=num.max_iterations,
                        dh0_max=num.max_drive_step / z0,
-                       grid=grid if grid.kind == "edge" else None)
+                       grid=grid if grid.kind == "edge" else None, progress=progress)
     # exact states at the profile levels of h0 (the traced points fall between them)
     spacing = num.profile_spacing / z0
     levels = spacing * np.arange(np.ceil(case.drive.turn / z0 / spacing),

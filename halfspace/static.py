@@ -178,6 +178,7 @@ def static_path(
     max_iter: int,
     dh0_max: float,
     grid=None,
+    progress=None,
 ) -> StaticPath:
     """Trace the curve and extract the stable approach and retract paths.
 
@@ -188,7 +189,13 @@ def static_path(
     n = problem.model.n
     start, _ = newton(problem, np.zeros(n), h0_start, tol=tol, max_iter=max_iter)
 
+    done = [0.0]
+
     def reached(point: CurvePoint) -> bool:
+        if progress is not None and point.stable:
+            # drive travel reached on the stable path (the trace is most of the work)
+            done[0] = max(done[0], (h0_start - point.h0) / (h0_start - h0_turn))
+            progress(0.95 * min(done[0], 1.0))
         return point.stable and point.h0 <= h0_turn
 
     def reached_or_contact(point: CurvePoint) -> bool:
