@@ -178,7 +178,7 @@ def aligned(ev, model: Model, band_width: float) -> np.ndarray:
     c, c_ev, r = model.band_centre, ev.model.band_centre, model.r
     if c <= 0 or c_ev <= 0:
         return transfer(ev.u, ev.model.r, r)
-    w = np.where(r <= c, r / c, 1.0 / (1.0 + (r - c) / band_width))
+    w = np.where(r <= c, r / c, 1.0 / (1.0 + np.maximum(r - c, 0.0) / band_width))
     return transfer(ev.u, ev.model.r, r + (c_ev - c) * w)
 
 
