@@ -8,26 +8,25 @@ only where the edge *is*: spacing ``fine ~ x_edge / 4`` on a band of
 ``BAND`` nodes each side of ``r = a``, growing geometrically (``growth``)
 toward the axis up to ``a / 100`` (the pressure inside is smooth there)
 and without bound outward to the grid extent. Its size,
-``~ 2 BAND + 2 log(a / (100 fine)) / log(growth) + a/(100 ...)``, is
-about 300-450 nodes whatever ``a / x_edge`` is.
+``~ 2 BAND + 2 log(a / (100 fine)) / log(growth) + 100``, is about
+150-500 nodes from mu = 2.7 to 270, whatever ``a / x_edge`` is.
 
 How it moves cheaply: the grid is a reference grid ``rho_i`` (edge at
 ``rho = 1``) scaled by ``lambda``: ``r_i = lambda rho_i``. The kernel is
 homogeneous, ``G(lambda rho) = lambda G(rho)``, so moving the edge is a
 scalar (:meth:`halfspace.model.Model.scaled`), not an operator rebuild.
-A state whose edge has drifted more than ``DRIFT`` fine spacings from the
-grid's edge node is *remeshed*: the grid is rescaled to put the edge back
-on the band centre and the nodal fields (deformation, Kelvin-Voigt
-history, the previous steps used for extrapolation) are transferred by a
-cubic spline (:func:`transfer`); they are resolved on both grids there,
-so the transfer error is that of the spline on the resolved field. The
-operators are rebuilt only when ``lambda`` changes rung on the ladder
+The static contact curve puts ``lambda`` at the edge of every point
+(:mod:`halfspace.edge_path`); the time stepper at the edge extrapolated
+for every step (:mod:`halfspace.viscoelastic`); other users remesh a state
+whose band centre has drifted more than ``DRIFT`` fine spacings from its
+edge (:meth:`MovingGrid.model_for`). Nodal fields move between grids by a
+cubic spline (:func:`transfer`), accurate on fields the grids resolve.
+The operators are rebuilt only when ``lambda`` changes rung on the ladder
 ``a_ref = NECK_START REBUILD^k`` (nearest rung in log scale), so the edge
 spacing ``fine lambda / a_ref`` stays within ``REBUILD^(+-1/2)`` of its
 target and is a function of ``lambda`` alone, not of the path's history
-(which keeps refinement studies clean); otherwise it would drift
-too far from its target). Before contact (no edge) the grid sits at the
-fixed scale ``pre_scale`` (a few ``sqrt(R z0)``: the neck).
+(which keeps refinement studies clean); recent rungs are cached. Before
+contact the band sits on the neck of the bulge (:func:`feature_radius`).
 
 Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
 """
@@ -43,7 +42,7 @@ from scipy.interpolate import CubicSpline
 from halfspace.model import Model
 
 __all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned", "contact_edge",
-           "feature_radius", "reference_nodes", "to_frame", "transfer"]
+           "feature_radius", "reference_nodes", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
 BAND = 24
@@ -146,19 +145,6 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     out[..., inside] = spline(r_new[inside])
     out[..., ~inside] = values[..., -1:] * (r_old[-1] / r_new[~inside])
     return out
-
-
-def to_frame(u: np.ndarray, model: Model, target: Model) -> np.ndarray:
-    """Nodal values on ``model`` in the stretched frame of ``target``.
-
-    Index by index when both scale one reference grid (values at equal
-    ``rho = r / band_centre``), else transferred in ``rho``. Predictors
-    and step-error estimates compare states in this frame, where the edge
-    does not move.
-    """
-    if model.GT is target.GT:
-        return u
-    return transfer(u, model.r / model.band_centre, target.r / target.band_centre)
 
 
 def aligned(ev, model: Model, band_width: float) -> np.ndarray:

@@ -99,10 +99,6 @@ class StepProblem:
         return StepProblem(model, self.compliance,
                            transfer(self.u_hist, self.model.r, model.r))
 
-    def on_grid_of(self, ev: Evaluation) -> StepProblem:
-        """The problem on the grid of the state ``ev``."""
-        return self.moved(ev.model)
-
     def jacobian(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """``dF/du`` (dense) and ``dF/dh0`` at an evaluation."""
         m = self.model
