@@ -29,7 +29,8 @@ from scipy.linalg import get_lapack_funcs, lu_factor
 from forces import VanDerWaals
 from halfspace.model import Model
 
-__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "newton", "u_on",
+__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "force_slope", "newton",
+           "u_on",
            "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
@@ -110,6 +111,27 @@ class StepProblem:
         J[:, -1] -= c * (m.T_tail @ (dp_tail * m.tail_decay))
         dF_dh0 = c * (m.G @ dp + m.T_tail @ dp_tail)
         return J, dF_dh0
+
+
+def force_slope(problem: StepProblem, ev: Evaluation,
+                lu: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """``dF/dh0`` along the solutions of ``problem`` (history fixed) at ``ev``.
+
+    One back-substitution with the Jacobian's LU (``lu``, e.g. the step's
+    ``FactorCache.lu`` at the solution, or a fresh one): ``du/dh0 = -J^-1
+    dF/dh0``, then the force ``w . p(h)`` with ``h = h0 + r^2/2 - u``
+    differentiated (tail gaps follow ``u_N`` by the far-field decay).
+    Model units; negative on a stable branch in contact (pushing in
+    raises the repulsion).
+    """
+    J, dF_dh0 = problem.jacobian(ev)
+    if lu is None or lu[0].shape[0] != len(ev.u):
+        lu = lu_factor(J, check_finite=False)
+    du = -lu_solve(lu, dF_dh0)
+    m = problem.model
+    _, dp_all = unit_law.traction(ev.gap_all)
+    dgap = np.concatenate((1.0 - du, 1.0 - du[-1] * m.tail_decay))
+    return float(m.weights_all @ (dp_all * dgap))
 
 
 def u_on(ev: Evaluation, model: Model) -> np.ndarray:

@@ -184,7 +184,8 @@ class ViscoelasticStepper:
         fixed), what :meth:`_advance` needs, the converged state and the
         Newton info. Raises :class:`NewtonFailure` when Newton fails or
         lands on an unstable equilibrium. The slope of the force against
-        h0 at fixed history is :func:`force_slope` of ``(problem, ev)``.
+        h0 at fixed history is :func:`halfspace.equilibrium.force_slope` of
+        ``(problem, ev)`` (pass ``cache.lu`` to reuse the step's factor).
         """
         problem, coeffs = self._problem(state, dt)
         ev, info = newton(problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter,

@@ -172,3 +172,18 @@ def test_edge_grid_converges_at_tabor_2_7():
               for f in (2.0, 1.0, 0.5)]
     assert max(values) - min(values) < 3e-4
     assert abs(values[1] - 1.0384) < 5e-4  # the default level vs the fine graded grid
+
+
+def test_force_slope_matches_finite_difference():
+    """dF/dh0 from one back-substitution equals the finite difference."""
+    from halfspace.equilibrium import StepProblem, force_slope, newton
+    from halfspace.model import build_model
+
+    model = build_model(default_case())
+    problem = StepProblem(model, model.compliance(1e9), np.zeros(model.n))
+    h0, dh = 4.5, 1e-5  # just before the jump in (z0), the bulge at its largest
+    ev, _ = newton(problem, np.zeros(model.n), h0, tol=1e-10, max_iter=60)
+    up, _ = newton(problem, ev.u, h0 + dh, tol=1e-10, max_iter=60)
+    down, _ = newton(problem, ev.u, h0 - dh, tol=1e-10, max_iter=60)
+    fd = (up.force - down.force) / (2 * dh)
+    assert force_slope(problem, ev) == pytest.approx(fd, rel=1e-5)
