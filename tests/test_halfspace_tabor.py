@@ -187,3 +187,19 @@ def test_force_slope_matches_finite_difference():
     down, _ = newton(problem, ev.u, h0 - dh, tol=1e-10, max_iter=60)
     fd = (up.force - down.force) / (2 * dh)
     assert force_slope(problem, ev) == pytest.approx(fd, rel=1e-5)
+
+
+def test_viscoelastic_loop_on_the_edge_grid_matches_the_fixed_grid():
+    """Case 3 to -4 nm at 1 um/s (mu = 2.7): edge grid vs fixed graded grid.
+
+    Two discretizations of one loop. Measured: pull-off 877.43 nN (edge,
+    2214 steps, the grid moved at 2001 of them) and 875.29 nN (graded
+    default); the graded grid refined to dr = 1.5 nm with step_tol / 4
+    gives 876.35 nN, so each is 0.12 % from it, on either side.
+    """
+    base = default_case().with_overrides({"drive.turn": -4e-9})
+    edge = halfspace.solve(base.with_overrides({"numerics.grid": "edge"}))
+    fixed = halfspace.solve(base)
+    assert edge.settings["grid"] == "edge" and edge.diagnostics["n_grid_moves"] > 100
+    assert pull_off_force(edge) == pytest.approx(pull_off_force(fixed), rel=4e-3)
+    assert edge.contact_radius.max() == pytest.approx(fixed.contact_radius.max(), rel=1e-2)
