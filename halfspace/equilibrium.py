@@ -29,7 +29,9 @@ from scipy.linalg import get_lapack_funcs, lu_factor
 from forces import VanDerWaals
 from halfspace.model import Model
 
-__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "newton", "unit_law"]
+__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "force_slope", "newton",
+           "u_on",
+           "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
 unit_law = VanDerWaals(hamaker=6.0 * math.pi, z0=1.0)
@@ -47,11 +49,13 @@ class Evaluation:
     nondimensional, positive = repulsive.
     """
 
-    __slots__ = ("u", "h0", "gap_all", "pressure_all", "q", "residual", "_n", "_weights")
+    __slots__ = ("u", "h0", "gap_all", "pressure_all", "q", "residual", "_n", "_weights",
+                 "model")
 
-    def __init__(self, u, h0, gap_all, pressure_all, q, residual, n, weights):
+    def __init__(self, u, h0, gap_all, pressure_all, q, residual, n, weights, model):
         self.u, self.h0, self.q, self.residual = u, h0, q, residual
         self.gap_all, self.pressure_all, self._n, self._weights = gap_all, pressure_all, n, weights
+        self.model = model  # the grid this state lives on (moving grids change it)
 
     @property
     def gap(self) -> np.ndarray:
@@ -82,20 +86,61 @@ class StepProblem:
         gap_all[n:] -= u[-1] * m.tail_decay
         p_all = unit_law.pressure(gap_all)
         q = m.GT @ p_all
+        if m.kernel_scale != 1.0:
+            q *= m.kernel_scale
         residual = u - self.u_hist + self.compliance * q
-        return Evaluation(u, h0, gap_all, p_all, q, residual, n, m.weights_all)
+        return Evaluation(u, h0, gap_all, p_all, q, residual, n, m.weights_all, m)
+
+    def moved(self, model: Model) -> StepProblem:
+        """The same problem on another grid (history transferred by spline)."""
+        if model is self.model:
+            return self
+        from halfspace.edge_grid import transfer
+
+        return StepProblem(model, self.compliance,
+                           transfer(self.u_hist, self.model.r, model.r))
 
     def jacobian(self, ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
         """``dF/du`` (dense) and ``dF/dh0`` at an evaluation."""
         m = self.model
         _, dp_all = unit_law.traction(ev.gap_all)
         dp, dp_tail = dp_all[: m.n], dp_all[m.n :]
-        c = self.compliance
+        c = self.compliance * m.kernel_scale  # G and T_tail are unscaled
         J = m.G * (-c * dp)[None, :]
         J[np.diag_indices_from(J)] += 1.0
         J[:, -1] -= c * (m.T_tail @ (dp_tail * m.tail_decay))
         dF_dh0 = c * (m.G @ dp + m.T_tail @ dp_tail)
         return J, dF_dh0
+
+
+def force_slope(problem: StepProblem, ev: Evaluation,
+                lu: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """``dF/dh0`` along the solutions of ``problem`` (history fixed) at ``ev``.
+
+    One back-substitution with the Jacobian's LU (``lu``, e.g. the step's
+    ``FactorCache.lu`` at the solution, or a fresh one): ``du/dh0 = -J^-1
+    dF/dh0``, then the force ``w . p(h)`` with ``h = h0 + r^2/2 - u``
+    differentiated (tail gaps follow ``u_N`` by the far-field decay).
+    Model units; negative on a stable branch in contact (pushing in
+    raises the repulsion).
+    """
+    J, dF_dh0 = problem.jacobian(ev)
+    if lu is None or lu[0].shape[0] != len(ev.u):
+        lu = lu_factor(J, check_finite=False)
+    du = -lu_solve(lu, dF_dh0)
+    m = problem.model
+    _, dp_all = unit_law.traction(ev.gap_all)
+    dgap = np.concatenate((1.0 - du, 1.0 - du[-1] * m.tail_decay))
+    return float(m.weights_all @ (dp_all * dgap))
+
+
+def u_on(ev: Evaluation, model: Model) -> np.ndarray:
+    """The deformation of ``ev`` on the nodes of ``model`` (transferred if needed)."""
+    if ev.model is model:
+        return ev.u
+    from halfspace.edge_grid import transfer
+
+    return transfer(ev.u, ev.model.r, model.r)
 
 
 _getrs = get_lapack_funcs("getrs", dtype=np.float64)
@@ -186,7 +231,7 @@ def newton(
     if not np.all(ev.gap > 0):
         raise NewtonFailure("the initial guess closes the gap")
     merit = ev.residual @ ev.residual  # Armijo on |F|_2^2: Newton is a descent direction
-    fresh = cache.lu is None
+    fresh = cache.lu is None or cache.lu[0].shape[0] != len(ev.u)  # none, or another grid's
     if fresh:
         cache.factor(problem.jacobian(ev)[0])
     previous = None

@@ -1,0 +1,298 @@
+r"""A radial grid that follows the contact edge (JKR-like contacts, high Tabor mu).
+
+Why: the adhesive zone at a contact edge is ``x_edge = (pi/64) E z0^2 /
+gamma`` wide (1.5 nm at 1 GPa, 1.5 pm at 1 MPa) while the contact radius
+``a`` grows to microns. A fixed grid must resolve ``x_edge`` wherever the
+edge may go (``N ~ a / x_edge``, dense LU ``~ N^3``). This grid resolves it
+only where the edge *is*: spacing ``fine ~ x_edge / 4`` on a band of
+``BAND`` nodes each side of ``r = a``, growing geometrically (``growth``)
+toward the axis up to ``a / 100`` (the pressure inside is smooth there)
+and without bound outward to the grid extent. Its size,
+``~ 2 BAND + 2 log(a / (100 fine)) / log(growth) + 100``, is about
+150-500 nodes from mu = 2.7 to 270, whatever ``a / x_edge`` is.
+
+How it moves cheaply: the grid is a reference grid ``rho_i`` (edge at
+``rho = 1``) scaled by ``lambda``: ``r_i = lambda rho_i``. The kernel is
+homogeneous, ``G(lambda rho) = lambda G(rho)``, so moving the edge is a
+scalar (:meth:`halfspace.model.Model.scaled`), not an operator rebuild.
+The static contact curve puts ``lambda`` at the edge of every point
+(:mod:`halfspace.edge_path`); the time stepper at the edge extrapolated
+for every step (:mod:`halfspace.viscoelastic`); other users remesh a state
+whose band centre has drifted more than ``DRIFT`` fine spacings from its
+edge (:meth:`MovingGrid.model_for`). Nodal fields move between grids by a
+cubic spline (:func:`transfer`), accurate on fields the grids resolve.
+The operators are rebuilt only when ``lambda`` changes rung on the ladder
+``a_ref = NECK_START REBUILD^k`` (nearest rung in log scale), so the edge
+spacing ``fine lambda / a_ref`` stays within ``REBUILD^(+-1/2)`` of its
+target and is a function of ``lambda`` alone, not of the path's history
+(which keeps refinement studies clean); recent rungs are cached. Before
+contact the band sits on the neck of the bulge (:func:`feature_radius`).
+
+Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from halfspace.model import Model
+
+__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned", "contact_edge",
+           "feature_radius", "reference_nodes", "transfer"]
+
+#: nodes at the finest spacing on each side of the edge
+BAND = 24
+#: remesh when the edge has moved more than this many fine spacings
+DRIFT = 8
+#: ratio of the rungs of reference scales (the edge spacing then stays within
+#: [0.58, 1.73] of its target x_edge/4, at most 0.43 x_edge)
+REBUILD = 3.0
+#: reference operators kept (a few MB each): searches between traced points
+#: cross rung boundaries back and forth
+CACHED_RUNGS = 6
+#: smallest scale, in band widths (BAND fine spacings): a smaller contact
+#: sits inside the band (tiny contacts exist only on the unstable branch
+#: right after the first touch)
+MIN_SCALE_BANDS = 2.0
+#: largest spacing inside the contact, relative to the contact radius, per
+#: unit of (growth - 1): 0.01 at the default growth 1.1, so that refining the
+#: growth refines the interior too
+INTERIOR_PER_GROWTH = 0.1
+#: contact gap level (z0) defining the edge, as in vecontact.observables
+EDGE_GAP = 1.1
+#: before contact: remesh when the neck radius has changed by this fraction
+PRE_DRIFT = 0.1
+#: the neck radius of the undeformed paraboloid (ell): gap = h0 + r^2/2
+NECK_START = 2**0.5
+
+
+@dataclass(frozen=True)
+class EdgeGridSpec:
+    """Parameters of the edge-following grid (radii in ell).
+
+    ``fine``: spacing at the edge; ``growth``: spacing ratio away from the
+    band; ``extent``: radius the grid must cover at every scale;
+    ``pre_scale``: the scale before contact.
+    """
+
+    fine: float
+    growth: float
+    extent: float
+    pre_scale: float
+    band: int = BAND
+
+    def __post_init__(self) -> None:
+        if not (self.fine > 0 and self.growth > 1 and self.extent > 0 and self.pre_scale > 0):
+            raise ValueError(f"invalid edge grid {self}")
+
+
+def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
+    """Nodes in units of ``a_ref`` with the edge at ``rho = 1`` (from 0).
+
+    Marching with the spacing field ``min(edge, neck)``: ``edge`` is the
+    fine spacing on ``band`` nodes each side of ``rho = 1``, growing by
+    ``growth`` per node away from it (inside capped at ``interior =
+    INTERIOR_PER_GROWTH (growth - 1)``); ``neck`` keeps the precontact
+    resolution ``interior pre_scale`` up to ``pre_scale`` and grows beyond.
+    Covers ``rho <= REBUILD extent / a_ref`` so that every scale down to
+    ``a_ref / REBUILD`` (below the rung's lower end) still reaches the extent. A loop over nodes, run
+    only when the operators are rebuilt.
+    """
+    eps = spec.fine / a_ref
+    g = spec.growth - 1.0
+    interior = INTERIOR_PER_GROWTH * g
+    band = spec.band * eps
+    neck = interior * spec.pre_scale / a_ref
+    r_neck = spec.pre_scale / a_ref
+
+    def spacing(rho: float) -> float:
+        edge = eps + g * max(0.0, abs(rho - 1.0) - band)
+        if rho < 1.0:
+            edge = min(edge, max(eps, interior))
+        return min(edge, max(neck + g * max(0.0, rho - r_neck), eps))
+
+    inward = [1.0]
+    while inward[-1] > 0:
+        inward.append(inward[-1] - spacing(inward[-1]))
+    inward = inward[:-1]
+    if len(inward) > 1 and inward[-1] < 0.5 * (inward[-2] - inward[-1]):
+        inward = inward[:-1]  # no sliver interval at the axis
+    rho_max = max(REBUILD * spec.extent / a_ref, 2.0)
+    outward = [1.0]
+    while outward[-1] < rho_max:
+        outward.append(outward[-1] + spacing(outward[-1]))
+    return np.concatenate([[0.0], inward[::-1], outward[1:]])
+
+
+def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.ndarray:
+    """Nodal fields ``(..., n_old)`` on ``r_old`` interpolated onto ``r_new``.
+
+    Cubic spline with zero slope on the axis (the fields are even in r);
+    beyond the old grid the far-field decay ``f(r) = f_N r_N / r`` that
+    the tail quadrature assumes.
+    """
+    if r_old is r_new or (len(r_old) == len(r_new) and np.array_equal(r_old, r_new)):
+        return np.array(values, copy=True)
+    values = np.asarray(values, dtype=float)
+    spline = CubicSpline(r_old, values, axis=-1,
+                         bc_type=((1, np.zeros(values.shape[:-1])), "not-a-knot"))
+    inside = r_new <= r_old[-1]
+    out = np.empty(values.shape[:-1] + (len(r_new),))
+    out[..., inside] = spline(r_new[inside])
+    out[..., ~inside] = values[..., -1:] * (r_old[-1] / r_new[~inside])
+    return out
+
+
+def aligned(ev, model: Model, band_width: float) -> np.ndarray:
+    """The deformation of ``ev`` at the points of ``model`` that correspond.
+
+    Near the band centre a point corresponds at the same offset from the
+    centre (the edge does not move), inside the contact at the same
+    ``r / centre`` (the axis stays put), and far outside at the same r:
+    the shift ``(c_ev - c) w(r)`` with ``w = r / c`` inside and
+    ``1 / (1 + (r - c) / band_width)`` outside. Step predictors and error
+    estimates compare states in this frame: in the purely stretched frame
+    the far field moves by ``rho`` times the centre's step-to-step jitter,
+    which no step size reduces.
+    """
+    if ev.model is model:
+        return ev.u
+    c, c_ev, r = model.band_centre, ev.model.band_centre, model.r
+    if c <= 0 or c_ev <= 0:
+        return transfer(ev.u, ev.model.r, r)
+    w = np.where(r <= c, r / c, 1.0 / (1.0 + np.maximum(r - c, 0.0) / band_width))
+    return transfer(ev.u, ev.model.r, r + (c_ev - c) * w)
+
+
+def contact_edge(ev) -> float:
+    """Contact radius (ell) of a state: largest r with gap < 1.1 z0 (0 if none)."""
+    gap, r = ev.gap, ev.model.r
+    inside = np.flatnonzero(gap < EDGE_GAP)
+    if len(inside) == 0:
+        return 0.0
+    k = int(inside[-1])
+    if k == len(r) - 1:
+        return float(r[-1])
+    return float(r[k] + (EDGE_GAP - gap[k]) / (gap[k + 1] - gap[k]) * (r[k + 1] - r[k]))
+
+
+def feature_radius(ev) -> tuple[float, bool]:
+    """Radius (ell) the grid centres its band on, and whether in contact.
+
+    In contact the contact edge (:func:`contact_edge`). Before contact the
+    neck radius, the largest r where the gap is within 1 z0 of its value
+    on the axis: the width of the bulge tip, which shrinks as the tip
+    sharpens on the way into contact (soft bodies), so the grid refines
+    with it.
+    """
+    a = contact_edge(ev)
+    if a > 0:
+        return a, True
+    gap, r = ev.gap, ev.model.r
+    level = gap[0] + 1.0
+    k = int(np.flatnonzero(gap < level)[-1])
+    if k == len(r) - 1:
+        return float(r[-1]), False
+    g0, g1 = gap[k], gap[k + 1]
+    return float(r[k] + (level - g0) / (g1 - g0) * (r[k + 1] - r[k])), False
+
+
+def _rung(scale: float) -> int:
+    """The rung of the reference-scale ladder nearest to ``scale`` (log scale)."""
+    return int(round(math.log(scale / NECK_START) / math.log(REBUILD)))
+
+
+class FixedGrid:
+    """The grid of the fixed (uniform or graded) discretization: never moves."""
+
+    kind = "fixed"
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+
+    def model_for(self, ev) -> Model:
+        return self.model
+
+    def stats(self) -> dict:
+        return {}
+
+
+class MovingGrid:
+    """The edge-following grid: picks the model for a state's neck radius.
+
+    ``build(nodes)`` returns a scale-1 :class:`Model` on the given nodes
+    (ell); it is called only when the operators must be rebuilt.
+    """
+
+    kind = "edge"
+
+    def __init__(self, spec: EdgeGridSpec, build) -> None:
+        self.spec, self._build = spec, build
+        self.n_remeshes = 0
+        self.n_kernel_builds = 0
+        self.max_nodes = 0
+        self._ref_scale = NECK_START  # a_ref of the current reference operators
+        self._ref: Model | None = None
+        self._refs: dict[int, tuple] = {}  # rung -> (rho, reference model), LRU order
+        self.model = self._at(NECK_START, rebuild=True)
+
+    def _at(self, scale: float, rebuild: bool) -> Model:
+        if rebuild:
+            rung = _rung(scale)
+            if rung not in self._refs:
+                ref_scale = NECK_START * REBUILD**rung
+                rho = reference_nodes(self.spec, ref_scale)
+                ref = replace(self._build(ref_scale * rho), band_centre=ref_scale)
+                self._refs[rung] = (rho, ref)
+                self.n_kernel_builds += 1
+                self.max_nodes = max(self.max_nodes, ref.n)
+                if len(self._refs) > CACHED_RUNGS:
+                    self._refs.pop(next(iter(self._refs)))
+            self._refs[rung] = self._refs.pop(rung)  # most recently used last
+            #: reference nodes in units of the edge radius (edge at rho = 1)
+            self.rho, self._ref = self._refs[rung]
+            self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
+            self._ref_scale = self._ref.band_centre
+        return self._ref.scaled(scale / self._ref_scale)
+
+    @property
+    def min_scale(self) -> float:
+        """Smallest band radius (ell)."""
+        return MIN_SCALE_BANDS * self.spec.band * self.spec.fine
+
+    @property
+    def scale(self) -> float:
+        """The radius (ell) of the current grid's band centre."""
+        return self.model.kernel_scale * self._ref_scale
+
+    def at_edge(self, a: float) -> Model:
+        """The grid with its band centre (node ``edge_index``) at radius ``a``."""
+        self.model = self._at(a, rebuild=_rung(a) != _rung(self._ref_scale))
+        return self.model
+
+    def model_for(self, ev) -> Model:
+        """The model the state ``ev`` should live on (the current one if fine).
+
+        Remesh when the neck radius (:func:`feature_radius`) has moved more
+        than ``DRIFT`` fine spacings (in contact) or ``PRE_DRIFT`` of itself
+        (before contact, where the fields are smooth on its scale). A
+        change of model is a remesh: the caller transfers its fields.
+        """
+        b, contact = feature_radius(ev)
+        target, lam = max(b, self.min_scale), self.scale
+        tol = DRIFT * self.spec.fine * lam / self._ref_scale
+        if not contact:
+            tol = max(tol, PRE_DRIFT * lam)
+        if abs(target - lam) <= tol:
+            return self.model
+        self.model = self._at(target, rebuild=_rung(target) != _rung(self._ref_scale))
+        self.n_remeshes += 1
+        return self.model
+
+    def stats(self) -> dict:
+        return {"n_remeshes": self.n_remeshes, "n_kernel_builds": self.n_kernel_builds,
+                "max_nodes": self.max_nodes}
