@@ -203,7 +203,9 @@ def _solve_viscoelastic(case: Case, grid, started: float, progress) -> Result:
                           progress=progress, to_si_time=T, to_si_length=z0)
     t = np.array([r.t for r in records]) * T
     states = [r.ev for r in records]
-    profile_mask = np.abs(t[:, None] - profiles[None, :]).min(axis=1) < snap
+    # a path that crosses no profile level (a short approach) saves no profiles
+    profile_mask = (np.abs(t[:, None] - profiles[None, :]).min(axis=1) < snap if profiles.size
+                    else np.zeros(t.size, dtype=bool))
     diagnostics = {
         "iterations": np.array([r.iterations for r in records]),
         "residual": np.array([r.residual for r in records]),

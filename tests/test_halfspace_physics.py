@@ -223,3 +223,16 @@ def test_hold_in_contact_relaxes_to_the_static_e_inf_state():
     # 2.5e-4) is the grid-scale metastability of the contact edge, whose rest
     # position depends on the path by a fraction of dr
     assert res.force[-1] == pytest.approx(relaxed, rel=1e-3)
+
+
+def test_a_path_that_crosses_no_profile_level_runs_and_saves_no_profiles(tmp_path):
+    # 9.5 -> 8.5 nm crosses no multiple of the 2 nm profile spacing (it crashed on an empty
+    # list of profile times)
+    from vecontact.io import load_result, write_outputs
+
+    case = default_case().with_overrides({"drive.points": [[0, 9.5e-9], [1e-3, 8.5e-9]]})
+    result = halfspace.solve(case)
+    assert result.profiles is None
+    assert result.h0[0] == pytest.approx(9.5e-9) and result.h0[-1] == pytest.approx(8.5e-9)
+    write_outputs(result, tmp_path / "out")
+    assert load_result(tmp_path / "out").profiles is None
