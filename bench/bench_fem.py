@@ -1,7 +1,7 @@
 """Benchmark of the FEM audit model (prints times and ratios; not a test).
 
 1. Mesh generation for R_s = 10 um with 1 nm pole elements.
-2. The default case (MODEL.md section 8 case 3, 1 um/s, R_s = 10 um) on the
+2. The default case (docs/model.md §8 case 3, 1 um/s, R_s = 10 um) on the
    default mesh and on one uniform refinement: pull-off change.
 3. Fast (condensed) vs plain full-Newton step solver on a short drive.
 4. Optionally (``--halfspace``) the half-space solver on the same case.

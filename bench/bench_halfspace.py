@@ -2,7 +2,7 @@
 
 Run: ``python bench/bench_halfspace.py [--quick]``
 
-1. The default case (MODEL.md case 3, 1 um/s loop): wall and CPU time
+1. The default case (docs/model.md §8 case 3, 1 um/s loop): wall and CPU time
    (best of 3), and accuracy of the pull-off against a run with grid and
    drive steps refined 4x.
 2. ``--method picard`` at the published settings (300 points x 6 nm,

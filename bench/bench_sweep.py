@@ -1,4 +1,4 @@
-r"""Benchmark of ``vecontact sweep``: the MODEL.md case 7 sweep on 1 and 2 workers.
+r"""Benchmark of ``vecontact sweep``: the docs/model.md §8 case 7 sweep on 1 and 2 workers.
 
 Runs the 36-case grid of case 7 (A = 1, 5, 10 x 1e-20 J x 12 speeds from
 0.01 to 100 um/s, triangle 10 nm -> -10 nm -> 10 nm) into fresh folders

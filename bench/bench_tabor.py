@@ -3,7 +3,7 @@
 Run: ``python bench/bench_tabor.py [--quick] [--viscoelastic]``
 
 1. Static elastic pull-off / (1.5 pi R gamma) against the Tabor parameter
-   (MODEL.md case 3 geometry, A = 1e-19 J, the modulus varied), with the
+   (docs/model.md §8 case 3 geometry, A = 1e-19 J, the modulus varied), with the
    Maugis-Dugdale value at lambda = 1.16 mu, the jumps, the grid (fixed or
    edge-following), node count, continuation points, wall time and peak
    memory.

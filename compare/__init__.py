@@ -5,7 +5,7 @@
   convergence (each a table + plot).
 - :mod:`compare.verdicts`, :mod:`compare.report`: thresholds, verdicts,
   the Markdown/HTML report of ``vecontact compare``.
-- :mod:`compare.figures`: the seven figures of MODEL.md section 8
+- :mod:`compare.figures`: the seven figures of docs/model.md §8
   (``vecontact figures``).
 
 ``compare`` depends on both solvers; nothing depends on ``compare``.

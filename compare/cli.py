@@ -1,4 +1,4 @@
-"""``vecontact compare`` and ``vecontact figures`` (INTERFACE.md).
+"""``vecontact compare`` and ``vecontact figures`` (docs/interface.md).
 
 - ``vecontact compare [CASE] [--out DIR] [--study NAME ...] [--reduced]``:
   both solvers on the case, the studies, ``report.md``/``report.html``;
@@ -6,7 +6,7 @@
   half-space grid/step convergence; the FEM studies (many FEM runs each)
   run by name or with ``--study all``.
 - ``vecontact figures [--out DIR] [--only N ...] [--reduced] [--fem]``:
-  the seven figures of MODEL.md section 8 (CSV + PNG).
+  the seven figures of docs/model.md §8 (CSV + PNG).
 
 Exit status 1 when a needed solver is unavailable or a run failed (the
 outputs that could be made are written first).
@@ -106,7 +106,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "compare",
         help="half-space vs FEM: errors, studies, report",
-        description="Run both solvers on a case (default: MODEL.md case 3 at 1 um/s) and the "
+        description="Run both solvers on a case (default: docs/model.md §8 case 3 at 1 um/s) and the "
         "studies of the half-space error; write report.md/report.html and print the verdicts.",
     )
     add_case_arguments(p, out_default="vecontact-out/compare")
@@ -119,8 +119,8 @@ def register(subparsers) -> None:
 
     f = subparsers.add_parser(
         "figures",
-        help="the seven published figures (MODEL.md section 8)",
-        description="Compute the seven figures of MODEL.md section 8 with the half-space solver "
+        help="the seven published figures (docs/model.md §8)",
+        description="Compute the seven figures of docs/model.md §8 with the half-space solver "
         "and write figure_N.png and figure_N.csv.",
     )
     add_output_argument(f, default="vecontact-out/figures")

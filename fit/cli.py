@@ -1,4 +1,4 @@
-"""``vecontact fit``: case parameters from measured force curves (INTERFACE.md)."""
+"""``vecontact fit``: case parameters from measured force curves (docs/interface.md)."""
 
 from __future__ import annotations
 

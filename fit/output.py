@@ -1,6 +1,6 @@
 """The output folder of ``vecontact fit``: fit.json, fitted_case.toml, overlay PNGs.
 
-``fit.json`` is part of the stable interface (INTERFACE.md): ``parameters``
+``fit.json`` is part of the stable interface (docs/interface.md): ``parameters``
 maps each free key to ``{value, sigma, identified}`` (SI; an undetermined
 sigma is null), ``correlation`` (``keys`` and the matrix, null where
 undefined), ``residual_rms_N``, ``n_forward_runs``, ``wall_time_s`` and

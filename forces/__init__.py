@@ -1,4 +1,4 @@
-"""Surface force laws shared by every solver (MODEL.md section 2).
+"""Surface force laws shared by every solver (docs/model.md §2).
 
 Pure, vectorized physics; no solver code lives here.
 """

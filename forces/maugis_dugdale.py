@@ -2,7 +2,7 @@ r"""Maugis-Dugdale pull-off of an elastic sphere (reference for the solvers).
 
 Maugis' model replaces the adhesive stress by a constant ``sigma_0`` acting
 over a gap range ``w / sigma_0``. With ``K = (4/3) E*`` (E* the contact
-modulus, ``E = 2 E*`` in MODEL.md terms), the nondimensional contact radius
+modulus, ``E = 2 E*`` in docs/model.md terms), the nondimensional contact radius
 ``A = a (K / (pi w R^2))^(1/3)``, the load ``P_bar = P / (pi w R)``, the
 Maugis parameter ``lambda = 2 sigma_0 (R / (pi w K^2))^(1/3)`` and
 ``m = c / a`` (c the outer radius of the cohesive zone), the curve is
@@ -18,7 +18,7 @@ The first equation is quadratic in ``A`` for given ``m``; the pull-off is
 ``-min_m P_bar`` (the most tensile load on the curve, which a
 displacement-controlled path passes through). Limits: JKR 1.5 pi R w
 (lambda -> infinity), DMT 2 pi R w (lambda -> 0). For the finite-range law
-of MODEL.md eq 8 the comparable Maugis parameter is ``lambda = 1.16 mu``
+of docs/model.md eq 8 the comparable Maugis parameter is ``lambda = 1.16 mu``
 (Tabor mu; Johnson & Greenwood 1997).
 
 References

@@ -3,7 +3,7 @@ r"""Finite-range van der Waals force law between two planar surfaces.
 Units are SI throughout: separations in m, pressures in Pa, energies per
 area in J/m^2, forces in N.
 
-Sign conventions (MODEL.md section 2):
+Sign conventions (docs/model.md §2):
 
 - the pressure ``p(h)`` is positive when **repulsive**;
 - ``W(h)`` is the interaction free energy per unit area, with
@@ -52,7 +52,7 @@ def work_of_adhesion(hamaker: float, z0: float) -> float:
 def adhesion_parameter(radius: float, hamaker: float, z0: float, modulus: float) -> float:
     """Attard-Parker adhesion parameter ``sigma = gamma sqrt(R/z0^3) / E``.
 
-    ``modulus`` is E of MODEL.md section 3 (``2/E = sum (1-nu_i^2)/E_i``,
+    ``modulus`` is E of docs/model.md §3 (``2/E = sum (1-nu_i^2)/E_i``,
     i.e. twice the usual contact modulus E*), Pa; ``radius`` the effective
     radius R, m.
     """

@@ -1,4 +1,4 @@
-r"""Central deformation approximation (CDA, MODEL.md §6, eqs 10-15).
+r"""Central deformation approximation (CDA, docs/model.md §6, eqs 10-15).
 
 The deformation is taken uniform, ``u(r, t) = u(0, t)``, so the gap is
 ``h(r) = h + r^2/(2R)`` with ``h = h0 - u``, the force the Derjaguin

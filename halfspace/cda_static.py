@@ -1,7 +1,7 @@
 r"""The CDA equilibrium curve ``h0(h) = h - kappa S(h)`` and its folds.
 
 Units: gaps and drive in z0, compliances ``kappa = c / z0^(7/2)`` with
-``c = 2 A sqrt(R/2) / (3 pi E)`` (MODEL.md §6), so that the central
+``c = 2 A sqrt(R/2) / (3 pi E)`` (docs/model.md §6), so that the central
 deformation of a relaxed body is ``u = -kappa S(h)`` with
 
 .. math::

@@ -1,4 +1,4 @@
-"""``vecontact run``: the half-space solver on a case (INTERFACE.md)."""
+"""``vecontact run``: the half-space solver on a case (docs/interface.md)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def register(subparsers) -> None:
         "run",
         help="half-space solver (production)",
         description="Run the half-space boundary-integral solver on a case "
-        "(default: MODEL.md case 3 at 1 um/s).",
+        "(default: docs/model.md §8 case 3 at 1 um/s).",
     )
     add_case_arguments(p)
     p.add_argument("--method", choices=Numerics.METHODS,

@@ -1,4 +1,4 @@
-r"""Axisymmetric Boussinesq influence operator (MODEL.md eq 2).
+r"""Axisymmetric Boussinesq influence operator (docs/model.md eq 2).
 
 For a pressure ``p(s)`` that is piecewise linear on radial nodes ``s_j``
 (hat functions, zero beyond the last node), the surface integral
@@ -11,7 +11,7 @@ For a pressure ``p(s)`` that is piecewise linear on radial nodes ``s_j``
 
 is ``q = G @ p`` with the matrix ``G`` built here by product integration
 (``K`` = complete elliptic integral, parameter convention of
-:func:`scipy.special.ellipk`). The deformation of MODEL.md eq 2 is then
+:func:`scipy.special.ellipk`). The deformation of docs/model.md eq 2 is then
 ``u = -(2 / (pi E)) q``.
 
 Units: ``G`` has the unit of the radii passed in (``G(lambda r) = lambda

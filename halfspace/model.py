@@ -221,7 +221,7 @@ def discretization(case: Case) -> tuple[int, float]:
     min(sqrt(R z0)/12, 0.4 x_edge(E_0))``. Slow, static or elastic
     (relaxed edge, which quadratic interpolation of the steep edge
     pressure traps at nodes): linear pressure with ``dr = min(sqrt(R
-    z0)/25, 1.8 x_edge(E_inf))``. Measured on MODEL.md case 3 (pull-off vs
+    z0)/25, 1.8 x_edge(E_inf))``. Measured on docs/model.md §8 case 3 (pull-off vs
     a 4x finer grid): 0.07 % at 1 um/s, 0.02 % static, 0.24 % at 0.1 um/s.
     """
     num, mat = case.numerics, case.material

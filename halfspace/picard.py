@@ -1,4 +1,4 @@
-r"""The published algorithm: Picard iteration and explicit Euler (MODEL.md §7).
+r"""The published algorithm: Picard iteration and explicit Euler (docs/model.md §7).
 
 All arrays are in the units of :mod:`halfspace.model` (lengths in z0,
 radii in ell, pressure ``p = h^-9 - h^-3``, time in the shortest creep

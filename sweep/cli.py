@@ -1,6 +1,6 @@
 """``vecontact sweep``: a parameter study, resumable, on processes or Dask.
 
-With no arguments it runs the MODEL.md section 8 case 7 sweep
+With no arguments it runs the docs/model.md §8 case 7 sweep
 (:data:`sweep.spec.DEFAULT_SWEEP_TOML`) into ``./vecontact-out``.
 Exit status 0 when every case succeeded, 1 when some failed (they are
 recorded in the table), 2 for a bad sweep file or argument.
@@ -83,7 +83,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep",
         help="parameter sweep over case overrides (resumable; processes or Dask)",
-        description="Run a grid of case overrides (default: MODEL.md case 7, pull-off vs speed "
+        description="Run a grid of case overrides (default: docs/model.md §8 case 7, pull-off vs speed "
         "for three Hamaker constants). Finished cases are skipped on a rerun.",
     )
     p.add_argument("sweep", nargs="?", help="sweep file (TOML); default: the embedded case 7 sweep")

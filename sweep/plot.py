@@ -3,7 +3,7 @@
 ``pull_off.png``: pull-off force / JKR and the absolute pull-off force
 against the swept quantity (``drive.speed`` when it is swept), one line
 per combination of the other swept keys (e.g. per Hamaker constant);
-points without the x key (the static ``[[cases]]`` of MODEL.md case 7)
+points without the x key (the static ``[[cases]]`` of docs/model.md §8 case 7)
 are drawn as dashed horizontal reference lines of the same colour.
 ``dissipation.png``: dissipated energy and maximum contact radius, the
 same way. Failed cases are left out and counted in the title.

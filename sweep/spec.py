@@ -51,10 +51,10 @@ __all__ = [
     "parse_sweep",
 ]
 
-#: MODEL.md section 8 case 7: pull-off vs drive speed for three Hamaker
+#: docs/model.md §8 case 7: pull-off vs drive speed for three Hamaker
 #: constants, with the static (relaxed, E_inf) reference of each.
 DEFAULT_SWEEP_TOML = """\
-# MODEL.md section 8, case 7: pull-off force / JKR vs drive speed
+# docs/model.md §8, case 7: pull-off force / JKR vs drive speed
 # base: the embedded case (R = 10 um, z0 = 0.5 nm, E_inf = 1e9 Pa,
 # E_0 = 1e10 Pa, tau = 1 ms, triangle 10 nm -> -10 nm -> 10 nm)
 solver = "halfspace"

@@ -25,7 +25,7 @@ from vecontact.errors import CaseError
 
 
 def base() -> dict:
-    """A fresh, valid case dict (MODEL.md section 8 case 3)."""
+    """A fresh, valid case dict (docs/model.md §8 case 3)."""
     return tomllib.loads(DEFAULT_CASE_TOML)
 
 

@@ -1,4 +1,4 @@
-"""The statements of MODEL.md section 8 on the data of the reduced figures.
+"""The statements of docs/model.md §8 on the data of the reduced figures.
 
 All seven reduced figures share one run cache (module fixture); each test
 checks one published statement on the numbers behind a figure.

@@ -1,4 +1,4 @@
-"""The van der Waals law of MODEL.md section 2 and what derives from it."""
+"""The van der Waals law of docs/model.md §2 and what derives from it."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def test_traction_returns_pressure_and_its_derivative():
     step = 1e-5 * H
     fd = (LAW.pressure(H + step) - LAW.pressure(H - step)) / (2 * step)
     np.testing.assert_allclose(dp, fd, rtol=1e-6, atol=1e-6 * LAW.pressure_unit / Z0)
-    # the closed form of MODEL.md section 2
+    # the closed form of docs/model.md §2
     exact = A / (6 * math.pi) * (3 / H**4 - 9 * Z0**6 / H**10)
     np.testing.assert_allclose(dp, exact, rtol=1e-12)
 
@@ -94,7 +94,7 @@ def test_max_tension_is_the_minimum_of_p_on_a_fine_scan():
 
 
 def test_published_parameter_values():
-    # MODEL.md section 2: gamma = 0.80 mJ/m^2, sigma = 0.23
+    # docs/model.md §2: gamma = 0.80 mJ/m^2, sigma = 0.23
     gamma = work_of_adhesion(A, Z0)
     assert gamma == pytest.approx(0.80e-3, abs=0.005e-3)
     sigma = adhesion_parameter(R, A, Z0, E)
@@ -129,7 +129,7 @@ def test_derjaguin_force_is_two_pi_r_w():
 
 @pytest.mark.parametrize("h0", [0.7 * Z0, Z0, 3 * Z0, 20 * Z0])
 def test_derjaguin_force_equals_the_integral_over_a_rigid_paraboloid(h0):
-    # F = 2 pi int p(h0 + r^2/2R) r dr = 2 pi R int_h0^inf p dh = 2 pi R W(h0) (MODEL.md eq 9)
+    # F = 2 pi int p(h0 + r^2/2R) r dr = 2 pi R int_h0^inf p dh = 2 pi R W(h0) (docs/model.md eq 9)
     scale = math.sqrt(2 * R * h0)  # r = scale * s: h = h0 (1 + s^2)
 
     def integrand(s):

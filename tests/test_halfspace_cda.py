@@ -1,4 +1,4 @@
-"""Central deformation approximation (MODEL.md §6): limits and the full model."""
+"""Central deformation approximation (docs/model.md §6): limits and the full model."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from vecontact.case import default_case
 from vecontact.observables import pull_off_force
 
 NM = 1e-9
-#: MODEL.md Figure 1 case: A = 1e-20 J, approach from 10 nm at 1 um/s
+#: docs/model.md Figure 1 case: A = 1e-20 J, approach from 10 nm at 1 um/s
 FIG1 = {"forces.hamaker": 1e-20, "numerics.method": "cda"}
 
 

@@ -157,7 +157,7 @@ def test_viscoelastic_bounds_and_dissipation_sign():
                                           "speed": speed}))
         assert dissipated_energy(res) > 0
         loops.append(dissipated_energy(res))
-    assert loops[1] > loops[0]  # faster: larger loop (MODEL.md case 3)
+    assert loops[1] > loops[0]  # faster: larger loop (docs/model.md §8 case 3)
 
 
 def test_time_step_convergence_order():

@@ -67,7 +67,7 @@ def test_edge_grid_is_automatic_above_the_switch(modulus):
 def test_static_pull_off_falls_to_jkr_above_maugis_dugdale():
     """Pull-off / (1.5 pi R gamma) at mu = 2.7, 12.7, 59: monotone to 1, > MD.
 
-    The finite-range law sits above MD at lambda = 1.16 mu (MODEL.md
+    The finite-range law sits above MD at lambda = 1.16 mu (docs/model.md
     eq 8 has a longer tail than the Dugdale step), both tending to JKR.
     Measured: 1.0389, 1.0050, 1.0008 against MD 1.0005, 1.0000, 1.0000.
     """

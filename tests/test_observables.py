@@ -1,4 +1,4 @@
-"""Observables of MODEL.md section 5 on synthetic data with known answers."""
+"""Observables of docs/model.md §5 on synthetic data with known answers."""
 
 from __future__ import annotations
 

@@ -2,11 +2,11 @@
 
 All fields are SI. The modulus convention is written once, here:
 
-    E is defined by ``2/E = (1-nu_1^2)/E_1 + (1-nu_2^2)/E_2`` (MODEL.md
+    E is defined by ``2/E = (1-nu_1^2)/E_1 + (1-nu_2^2)/E_2`` (docs/model.md
     section 3), i.e. E = 2 E* with E* the usual contact modulus. Every
     modulus in :class:`Material` is such an E.
 
-The viscoelastic material is given by its creep compliance (MODEL.md
+The viscoelastic material is given by its creep compliance (docs/model.md
 section 4) as a generalized Kelvin-Voigt series::
 
     C(t) = 1/E(t) = 1/E_0 + sum_k (1/E_k) (1 - exp(-t/tau_k)),
@@ -15,7 +15,7 @@ section 4) as a generalized Kelvin-Voigt series::
 The standard linear solid (``E_inf, E_0, tau``) is the one-term case with
 ``1/E_1 = 1/E_inf - 1/E_0``.
 
-A case is read from TOML (see INTERFACE.md); unknown sections or keys are
+A case is read from TOML (see docs/interface.md); unknown sections or keys are
 errors with the closest valid name suggested.
 """
 
@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 DEFAULT_CASE_TOML = """\
-# MODEL.md section 8, case 3: a loading-unloading loop at 1 um/s
+# docs/model.md §8, case 3: a loading-unloading loop at 1 um/s
 [geometry]
 radius = 10e-6
 
@@ -765,5 +765,5 @@ def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None
 
 
 def default_case() -> Case:
-    """The embedded default: MODEL.md section 8 case 3 at 1 um/s."""
+    """The embedded default: docs/model.md §8 case 3 at 1 um/s."""
     return load_case(None)

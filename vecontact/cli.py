@@ -1,4 +1,4 @@
-"""The ``vecontact`` command line (INTERFACE.md).
+"""The ``vecontact`` command line (docs/interface.md).
 
 Exit status: 0 success; 2 bad case or argument (one message, no
 traceback); 1 solver failure (what, where in the drive, why).

@@ -1,4 +1,4 @@
-"""Output folder of INTERFACE.md: written completely or not at all.
+"""Output folder of docs/interface.md: written completely or not at all.
 
 Files: ``summary.json`` (full case, solver, settings, version, metrics),
 ``trajectory.csv`` (one row per accepted step), ``profiles.npz`` (named

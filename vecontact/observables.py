@@ -1,4 +1,4 @@
-"""Observables of MODEL.md section 5, computed the same way for every solver.
+"""Observables of docs/model.md §5, computed the same way for every solver.
 
 Forces in N (positive = repulsive), lengths in m, energies in J.
 """
@@ -144,7 +144,7 @@ def detect_jumps(
 
 
 def summary(result: Result) -> dict[str, Any]:
-    """The numbers every run reports (INTERFACE.md summary.json)."""
+    """The numbers every run reports (docs/interface.md summary.json)."""
     case = result.case
     pull_off = pull_off_force(result)
     jkr = jkr_pull_off(case.radius, case.work_of_adhesion)

@@ -1,7 +1,7 @@
 """The Result schema that every solver returns and `compare` reads.
 
 Units are SI: times in s, lengths in m, forces in N, pressures in Pa.
-Signs follow MODEL.md section 1: ``force`` > 0 is repulsive; ``u0`` (the
+Signs follow docs/model.md §1: ``force`` > 0 is repulsive; ``u0`` (the
 central deformation) > 0 is a bulge of the surfaces toward each other;
 ``h_center`` is the actual separation on the axis (> 0).
 """

@@ -1,4 +1,4 @@
-"""The seven published figures of MODEL.md section 8, from the half-space solver.
+"""The seven published figures of docs/model.md §8, from the half-space solver.
 
 ``make_figures(out_dir)`` computes and writes all of them (CSV + PNG);
 ``FIGURES[n](reduced=..., cache=...)`` returns the data of one figure.

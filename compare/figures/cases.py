@@ -1,4 +1,4 @@
-"""The published cases of MODEL.md section 8 as Case objects, and their settings.
+"""The published cases of docs/model.md §8 as Case objects, and their settings.
 
 Common: R = 10 um, z0 = 0.5 nm, tau = 1 ms, E_inf = 1 GPa, E_0 = 10 GPa;
 triangle drives from 10 nm to ``turn`` and back. Static (equilibrium)

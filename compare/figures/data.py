@@ -1,4 +1,4 @@
-"""The seven figures of MODEL.md section 8: one function per figure, data only.
+"""The seven figures of docs/model.md §8: one function per figure, data only.
 
 Each ``figure_N(*, reduced=False, cache=None, fem=False)`` returns a
 :class:`~compare.figures.model.FigureData`. ``reduced`` uses fewer speeds

@@ -1,7 +1,7 @@
 """The data of one figure: named series of SI arrays, with plot metadata.
 
 Plotting and file writing live in :mod:`compare.figures.output`; this
-module only holds the numbers (so that tests can check MODEL.md section 8
+module only holds the numbers (so that tests can check docs/model.md §8
 on them without drawing anything).
 """
 
@@ -49,7 +49,7 @@ class Series:
 
 @dataclass
 class FigureData:
-    """Everything behind one published figure (MODEL.md section 8).
+    """Everything behind one published figure (docs/model.md §8).
 
     ``x`` and ``y`` name the data columns drawn; ``xscale``/``yscale``
     convert SI to the published units of ``xlabel``/``ylabel``; limits are

@@ -3,7 +3,7 @@
 The sphere radius R_s of the FEM body is varied over about two decades
 at fixed material, forces and drive. The half-space model sees the same
 case with the effective radius R = R_s (rigid flat counterface) or
-R = R_s / 2 (identical sphere, mirror symmetry), MODEL.md section 9. The
+R = R_s / 2 (identical sphere, mirror symmetry), docs/model.md §9. The
 errors are tabulated against ``a / R_s`` (a = the largest contact radius
 of the FEM run) and fitted with a power law ``|error| = C (a/R_s)^k``.
 """
