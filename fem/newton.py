@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -55,6 +55,10 @@ CHORD_ONSET = 0.1
 CHORD_CONTRACTION = 0.3
 #: energy changes below this share of the energy are round-off
 ENERGY_ROUNDOFF = 1e-14
+#: preconditioned CG with an earlier Cholesky factor: relative residual ...
+PCG_RTOL = 1e-10
+#: ... reached in at most this many iterations, else the Hessian is refactored
+PCG_MAX_ITERATIONS = 30
 
 
 class NewtonFailure(RuntimeError):
@@ -66,6 +70,12 @@ class NewtonInfo:
     iterations: int
     shifted: int  #: iterations on an indefinite Hessian (trust-region steps)
     residual: float  #: final max |gradient| (N)
+    active: int = 0  #: size of the nonlinear block (0: not reported)
+    passes: int = 0  #: far-field updates of the contact-local block
+    far_error: float = 0.0  #: m, last far-field change (bounds the lag error)
+    contraction: float = 0.0  #: measured contraction of the far-field iteration
+    #: ``x -> H^-1 x`` with the converged Hessian (the caller's chord steps)
+    solver: object = field(default=None, repr=False, compare=False)
 
 
 def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
@@ -175,11 +185,69 @@ def _block_krylov(H: np.ndarray, start: np.ndarray, blocks: int) -> np.ndarray:
     return np.hstack(out)
 
 
-def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
+def _cho_solver(cho):
+    return lambda x: sla.cho_solve(cho, x, check_finite=False)
+
+
+def _pcg(matvec, rhs, cho, *, rtol=PCG_RTOL, max_iterations=PCG_MAX_ITERATIONS):
+    """``H x = rhs`` by CG preconditioned with the Cholesky factor of a nearby H.
+
+    Returns x, or None when it does not reach ``rtol`` in time or meets
+    non-positive curvature (H indefinite: the caller factorizes).
+    """
+    x = np.zeros_like(rhs)
+    r = rhs.copy()
+    z = sla.cho_solve(cho, r, check_finite=False)
+    p, rz = z.copy(), r @ z
+    limit = (rtol * np.linalg.norm(rhs)) ** 2
+    for _ in range(max_iterations):
+        q = matvec(p)
+        curvature = p @ q
+        if curvature <= 0.0:
+            return None
+        alpha = rz / curvature
+        x += alpha * p
+        r -= alpha * q
+        if r @ r <= limit:
+            return x
+        z = sla.cho_solve(cho, r, check_finite=False)
+        rz, rz_old = r @ z, rz
+        p = z + (rz / rz_old) * p
+    return None
+
+
+class FactorCache:
+    """Cholesky factors of earlier steps' Hessians, by stiffness scale.
+
+    Between steps the Hessian changes only where the gap did (near the
+    contact edge), so an earlier factor preconditions CG well: a few
+    ``n^2`` iterations instead of an ``n^3/3`` factorization.
+    """
+
+    def __init__(self, n: int, size: int = 4):
+        self.n, self.size = n, size
+        self._factors: dict[float, object] = {}
+
+    def get(self, scale: float):
+        return self._factors.get(scale)
+
+    def put(self, scale: float, cho) -> None:
+        self._factors.pop(scale, None)
+        if len(self._factors) >= self.size:
+            self._factors.pop(next(iter(self._factors)))
+        self._factors[scale] = cho
+
+
+def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, cache=None,
+                     scale=1.0):
     """Solve the condensed step problem; return (s, NewtonInfo).
 
     ``tol`` is the convergence limit on ``max |delta s|`` (m); only a
-    Newton step on a positive definite Hessian can converge.
+    Newton step on a positive definite Hessian can converge. With a
+    :class:`FactorCache` ``cache``, Newton systems are first solved by CG
+    preconditioned with the cached factor of the same ``scale`` (an
+    earlier step's Hessian), and a fresh factor replaces it when CG
+    needs too many iterations.
     """
     s = s0.copy()
     radius = traction.forces.z0  # initial trust radius (m); adapted below
@@ -203,23 +271,47 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
             size = np.max(np.abs(d))
             if size <= CHORD_CONTRACTION * last:
                 if size < 0.5 * tol:  # error <= size / (1 - contraction)
-                    return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+                    return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))),
+                                             active=len(s), solver=_cho_solver(chord))
                 s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
                 s, previous, last = s_new, s_new - s, size
                 if alpha < 1.0:
                     chord = None
                 continue
             chord = None  # poor contraction: refactor at this iterate
+        if cache is not None and cache.get(scale) is not None:
+            tangent = traction.tangent(s, h0)
+
+            def matvec(x, tangent=tangent):
+                return schur @ x - tangent @ x
+
+            # an iteration costs ~2 n^2 of the factorization's n^3 / 3: allow
+            # a share of n of them before factorizing instead
+            d = _pcg(matvec, -g, cache.get(scale),
+                     max_iterations=min(PCG_MAX_ITERATIONS, max(4, len(s) // 40)))
+            if d is not None:
+                size = np.max(np.abs(d))
+                if size < tol:
+                    pre = cache.get(scale)
+                    return s + d, NewtonInfo(
+                        it, n_trust, float(np.max(np.abs(g))), active=len(s),
+                        solver=lambda x, pre=pre, mv=matvec: _pcg(mv, x, pre, max_iterations=len(x)))
+                s_new, _ = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
+                s, previous, last = s_new, s_new - s, size
+                continue
         H = schur - traction.tangent(s, h0).toarray()
         try:
             cho = sla.cho_factor(H, check_finite=False)
         except np.linalg.LinAlgError:
             cho = None
         if cho is not None:
+            if cache is not None:
+                cache.put(scale, cho)
             d = -sla.cho_solve(cho, g, check_finite=False)
             size = np.max(np.abs(d))
             if size < tol:
-                return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+                return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
+                                         solver=_cho_solver(cho))
             s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
             if alpha == 1.0 and size <= CHORD_ONSET * last:
                 chord = cho  # quadratic convergence has set in

@@ -73,7 +73,9 @@ class _Recorder:
         a = contact_radius(m.surface_r, gap, self.z0)[0]
         self.rows.append((state.t, state.h0, force, -m.mirror * s[0], gap[0], a,
                           info.iterations if info else 0, info.shifted if info else 0, dt,
-                          info.residual if info else 0.0))
+                          info.residual if info else 0.0, info.active if info else 0,
+                          info.passes if info else 0, info.far_error if info else 0.0,
+                          info.contraction if info else 0.0))
         if profile:
             p, _ = m.traction.forces.traction(gap)
             self.prof.append((state.t, state.h0, gap, -m.mirror * s, p))
@@ -116,7 +118,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     fem, z0 = case.fem, case.forces.z0
     model = build_model(res.spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
     system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
-                        max_iterations=fem.max_iterations)
+                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                        far_tol=fem.far_tol * z0)
     drive = case.drive
     marks = landmarks(case, extra_h0)
     T = marks[-1] - marks[0]
@@ -220,6 +223,14 @@ def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
         "assembly_seconds": float(model.seconds["assembly"]),
         "newton_iterations": iters,
         "dt_s": rows[:, 8],
+        # size of the nonlinear block per step (the whole surface for "condensed")
+        "block_size": rows[:, 10].astype(int),
+        "max_block_size": int(rows[:, 10].max()),
+        # contact-local block: far-field passes, the last far-field change (m) that
+        # bounds its lag error, and the largest measured contraction
+        "far_passes": int(rows[:, 11].sum()),
+        "max_far_error_m": float(rows[:, 12].max()),
+        "max_far_contraction": float(rows[:, 13].max()),
     }
     return Result(case=case, solver="fem", method=case.fem.method, t=t, h0=h0, force=force, u0=u0,
                   h_center=hc, contact_radius=a, branch=case.drive.branches(t), profiles=profiles,

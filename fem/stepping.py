@@ -17,6 +17,7 @@ import numpy as np
 
 from fem.forms import stress
 from fem.linear import SurfaceFactor, surface_ordering
+from fem.local import ContactLocal
 from fem.material import SphereLaw
 from fem.model import Model
 from fem.newton import NewtonInfo, newton_condensed, newton_full
@@ -24,6 +25,9 @@ from fem.newton import NewtonInfo, newton_condensed, newton_full
 __all__ = ["State", "StepSystem", "step_load", "step_update"]
 
 log = logging.getLogger(__name__)
+#: default zone of the contact-local block: gaps within this many z0 of the
+#: smallest (the far-field iteration then contracts by ~0.1 per update)
+LOCAL_GAP_Z0 = 3.0
 
 
 @dataclass(frozen=True)
@@ -68,17 +72,23 @@ class StepSystem:
     model, law
         Discretization and material.
     method
-        ``"condensed"`` or ``"newton"``.
+        ``"local"`` (contact-local block, :mod:`fem.local`),
+        ``"condensed"`` (the whole surface block) or ``"newton"``.
     tol
         Newton tolerance on ``max |du_z|``, m.
     max_iterations
         Newton iteration limit per step.
+    local_gap, far_tol
+        m; zone and far-field tolerance of the contact-local block.
     """
 
     def __init__(self, model: Model, law: SphereLaw, method: str, *, tol: float,
-                 max_iterations: int):
+                 max_iterations: int, local_gap: float | None = None,
+                 far_tol: float | None = None):
         self.model, self.law, self.method = model, law, method
         self.tol, self.max_iterations = tol, max_iterations
+        self.local_gap = local_gap if local_gap is not None else LOCAL_GAP_Z0 * model.traction.forces.z0
+        self.far_tol = far_tol if far_tol is not None else tol
         self._order = None
         self._factors: dict = {}
         self.n_factorizations = 0
@@ -100,6 +110,9 @@ class StepSystem:
             f = SurfaceFactor(A, self._order, len(self.model.surface))
             self.n_factorizations += 1
             self.factor_seconds += f.seconds
+            if self.method == "local":
+                f.local = ContactLocal(f.schur, self.model.traction, local_gap=self.local_gap)
+                self.factor_seconds += f.local.seconds
             self._factors[key] = f
         return self._factors[key], scale
 
@@ -135,9 +148,14 @@ class StepSystem:
                                tol=self.tol, max_iterations=self.max_iterations)
         factor, scale = self._factor(modulus)
         u_b = factor.solve(b) / scale
-        s, info = newton_condensed(scale * factor.schur, u_b[m.surface], m.traction, h0,
-                                   u_guess[m.surface], tol=self.tol,
-                                   max_iterations=self.max_iterations)
+        if self.method == "local":
+            s, info = factor.local.solve(scale, u_b[m.surface], h0, u_guess[m.surface],
+                                         tol=self.tol, far_tol=self.far_tol,
+                                         max_iterations=self.max_iterations)
+        else:
+            s, info = newton_condensed(scale * factor.schur, u_b[m.surface], m.traction, h0,
+                                       u_guess[m.surface], tol=self.tol,
+                                       max_iterations=self.max_iterations)
         f, _ = m.traction.force_vector(s, h0)
         load = np.zeros(m.basis.N)
         load[m.surface] = f

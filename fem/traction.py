@@ -92,6 +92,21 @@ class SurfaceTraction:
         self.mirror = float(mirror)
         self.n = len(dofs)
 
+    def restricted(self, rows: np.ndarray, n_dofs: int) -> SurfaceTraction:
+        """The traction of the quadrature points ``rows`` (bool mask) alone.
+
+        Those points must depend only on the leading ``n_dofs`` DOFs of
+        the surface vector; the result acts on that leading part.
+        """
+        sub = object.__new__(SurfaceTraction)
+        sub.r, sub.sag, sub.weights = self.r[rows], self.sag[rows], self.weights[rows]
+        sub.Phi = self.Phi[rows][:, :n_dofs].tocsr()
+        if sub.Phi.nnz != self.Phi[rows].nnz:
+            raise ValueError("restricted points depend on DOFs beyond the leading block")
+        sub._PhiT = sub.Phi.T.tocsr()
+        sub.forces, sub.mirror, sub.n = self.forces, self.mirror, n_dofs
+        return sub
+
     def gap(self, s: np.ndarray, h0: float) -> np.ndarray:
         """Gap h (m) at the quadrature points for surface ``u_z`` = s (m)."""
         return h0 + self.mirror * (self.sag + self.Phi @ s)

@@ -390,14 +390,16 @@ class FemSettings:
     max_element_size: float | None = None  #: m, default R_s / 20
     refinements: int = 0  # uniform refinements of the graded mesh
     sphere_radius: float | None = None  #: m, default from the geometry
-    method: str = "condensed"  # condensed (fast) | newton (plain full Newton)
+    method: str = "local"  # local (contact-local block) | condensed (whole surface) | newton (full)
+    local_gap: float | None = None  #: m, nonlinear block: gap within this of the smallest (3 z0)
+    far_tol: float = 1e-9  # far-field lag of the local block converged to far_tol * z0
     gap_tol: float = 0.05  # largest relative change of a surface gap per step
     max_drive_step: float = 0.125e-9  #: m of h0 per step
     newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
     max_iterations: int = 60
     surface_order: int = 8  # Gauss order on surface facets
 
-    METHODS = ("condensed", "newton")
+    METHODS = ("local", "condensed", "newton")
 
     def __post_init__(self) -> None:
         nu = _number("fem.poisson", self.poisson, "a number in [0, 0.5)")
@@ -407,9 +409,9 @@ class FemSettings:
         _choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
         _choice("fem.holder", self.holder, ("equator",))
         _choice("fem.method", self.method, self.METHODS)
-        for key in ("pole_element_size", "max_drive_step", "newton_tol"):
+        for key in ("pole_element_size", "max_drive_step", "newton_tol", "far_tol"):
             _positive(f"fem.{key}", getattr(self, key))
-        for key in ("fine_radius", "max_element_size", "sphere_radius"):
+        for key in ("fine_radius", "max_element_size", "sphere_radius", "local_gap"):
             _optional_positive(f"fem.{key}", getattr(self, key))
         _interval("fem.growth", self.growth, 0.02, 1.0)
         _interval("fem.gap_tol", self.gap_tol, 0.0, 1.0, open_lo=True)
