@@ -53,8 +53,8 @@ def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
 
 
 class _Recorder:
-    def __init__(self, case, model, z0):
-        self.case, self.model, self.z0 = case, model, z0
+    def __init__(self, case, model, system, z0):
+        self.case, self.model, self.system, self.z0 = case, model, system, z0
         self.rows, self.prof = [], []
         tk, hk = case.drive.knots()
         spacing = case.numerics.profile_spacing
@@ -62,7 +62,7 @@ class _Recorder:
 
     def nodal(self, state: State):
         m = self.model
-        s = state.u[m.surface]
+        s = self.system.surface(state)
         gap = state.h0 + m.mirror * (m.surface_sag + s)
         return s, gap
 
@@ -123,7 +123,7 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     drive = case.drive
     marks = landmarks(case, extra_h0)
     T = marks[-1] - marks[0]
-    rec = _Recorder(case, model, z0)
+    rec = _Recorder(case, model, system, z0)
     spacing = case.numerics.profile_spacing
 
     def is_profile(h0):

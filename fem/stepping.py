@@ -3,15 +3,29 @@
 :class:`StepSystem` owns the bulk factorizations (cached per algorithmic
 modulus: one for the whole run in the proportional form, whose step
 stiffness is a scalar multiple of one matrix; one per step size in the
-shear form) and advances a :class:`State` to a new (t, h0) with either
-the surface-condensed Newton (``condensed``) or the plain full Newton
-(``newton``). States are never mutated.
+shear form) and advances a state to a new (t, h0) with the
+contact-local block (``local``), the whole surface block (``condensed``)
+or the plain full Newton (``newton``). States are never mutated.
+
+Surface-only stepping. In the proportional form every stiffness is a
+multiple of the unit one, ``A(Y) = Y A_1``, and the internal variables
+are ``h_j = D_1 B w_j`` with displacement-like histories
+``w_j <- exp(-beta_j dt) w_j + G_j g_j (u_new - u_old)``. The history
+load is then ``b = -A_1 (sum_j exp(-beta_j dt) w_j - (sum_j G_j g_j) u_old)``
+and its response ``A(Y)^-1 b`` is that vector divided by ``-Y``: no
+solve. So with a condensed solver the step needs only the surface
+values of u and w_j (:class:`SurfaceState`), exactly; the bulk fields
+are rebuilt from them (``u = A_1^-1 P S_1 s``, one sparse solve per
+field) only when asked for (VTK). This removes the two bulk solves and
+the quadrature-point updates from every step.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -22,7 +36,7 @@ from fem.material import SphereLaw
 from fem.model import Model
 from fem.newton import NewtonInfo, newton_condensed, newton_full
 
-__all__ = ["State", "StepSystem", "step_load", "step_update"]
+__all__ = ["State", "StepSystem", "SurfaceState", "step_load", "step_update"]
 
 log = logging.getLogger(__name__)
 #: default zone of the contact-local block: gaps within this many z0 of the
@@ -39,6 +53,37 @@ class State:
     u: np.ndarray  #: m, all DOFs
     eps: np.ndarray  #: (4, nel, nqp) strain (rr, zz, tt, rz engineering)
     hist: np.ndarray  #: (n_terms, 4, nel, nqp) Pa, viscous stresses of the Maxwell branches
+
+
+@dataclass(frozen=True)
+class SurfaceState:
+    """Solution at one instant held on the surface (module docstring), SI.
+
+    ``u``, ``eps`` and ``hist`` (as in :class:`State`) are rebuilt from
+    the surface values on first access.
+    """
+
+    t: float  #: s
+    h0: float  #: m
+    s: np.ndarray  #: m, surface u_z (model.surface order)
+    w: np.ndarray  #: m, (n_terms, n_surface) displacement-like histories on the surface
+    rebuild: Callable = field(repr=False, compare=False)  #: (s, w) -> (u, eps, hist)
+
+    @cached_property
+    def _bulk(self):
+        return self.rebuild(self.s, self.w)
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._bulk[0]
+
+    @property
+    def eps(self) -> np.ndarray:
+        return self._bulk[1]
+
+    @property
+    def hist(self) -> np.ndarray:
+        return self._bulk[2]
 
 
 def step_load(law: SphereLaw, strain, state: State, dt: float) -> tuple[float, np.ndarray]:
@@ -120,25 +165,79 @@ class StepSystem:
         return self.model.stiffness(*self.law.lame(modulus))
 
     # -- states -----------------------------------------------------------------
-    def zero_state(self, t: float, h0: float) -> State:
+    @property
+    def surface_only(self) -> bool:
+        """Steps on the surface alone (proportional form, condensed solver)."""
+        return self.law.proportional and self.method != "newton"
+
+    def surface(self, state) -> np.ndarray:
+        """Surface u_z (m) of a state."""
+        return state.s if isinstance(state, SurfaceState) else state.u[self.model.surface]
+
+    def zero_state(self, t: float, h0: float) -> State | SurfaceState:
         m = self.model
-        nel, nqp = m.strain.shape
         n_terms = len(self.law.prony.moduli)
+        if self.surface_only:
+            n = len(m.surface)
+            return SurfaceState(t, h0, np.zeros(n), np.zeros((n_terms, n)), self._rebuild)
+        nel, nqp = m.strain.shape
         return State(t, h0, np.zeros(m.basis.N), np.zeros((4, nel, nqp)),
                      np.zeros((n_terms, 4, nel, nqp)))
 
-    def relaxed(self, state: State, h0: float, t: float | None = None) -> tuple[State, NewtonInfo]:
+    def relaxed(self, state: State | SurfaceState, h0: float,
+                t: float | None = None) -> tuple[State | SurfaceState, NewtonInfo]:
         """Equilibrium with the relaxed modulus (no history) at ``h0``."""
-        u, info = self._solve(self.law.prony.long_term, np.zeros(self.model.basis.N), h0, state.u)
-        return State(state.t if t is None else t, h0, u, self.model.strain.strain(u),
-                     np.zeros_like(state.hist)), info
+        t = state.t if t is None else t
+        long_term = self.law.prony.long_term
+        if self.surface_only:
+            s, info = self._solve_surface(long_term, np.zeros(len(state.s)), h0, state.s)
+            return SurfaceState(t, h0, s, np.zeros_like(state.w), self._rebuild), info
+        u, info = self._solve(long_term, np.zeros(self.model.basis.N), h0, state.u)
+        return State(t, h0, u, self.model.strain.strain(u), np.zeros_like(state.hist)), info
 
-    def advance(self, state: State, t: float, h0: float) -> tuple[State, NewtonInfo]:
+    def advance(self, state: State | SurfaceState, t: float,
+                h0: float) -> tuple[State | SurfaceState, NewtonInfo]:
         """Viscoelastic step from ``state`` to time t (s) and h0 (m)."""
-        modulus, b = step_load(self.law, self.model.strain, state, t - state.t)
+        dt = t - state.t
+        if self.surface_only:
+            prony = self.law.prony
+            decay, g = prony.step_factors(dt)
+            modulus = prony.algorithmic(dt)
+            carried = np.tensordot(decay, state.w, axes=1) - np.sum(prony.moduli * g) * state.s
+            s, info = self._solve_surface(modulus, -carried / modulus, h0, state.s)
+            w = decay[:, None] * state.w + (prony.moduli * g)[:, None] * (s - state.s)
+            return SurfaceState(t, h0, s, w, self._rebuild), info
+        modulus, b = step_load(self.law, self.model.strain, state, dt)
         u, info = self._solve(modulus, b, h0, state.u)
-        eps, hist = step_update(self.law, self.model.strain, state, t - state.t, u)
+        eps, hist = step_update(self.law, self.model.strain, state, dt, u)
         return State(t, h0, u, eps, hist), info
+
+    def _solve_surface(self, modulus: float, s_b: np.ndarray, h0: float, s_guess: np.ndarray):
+        """The condensed step problem ``Y S_1 (s - s_b) = f(s)``: (s, NewtonInfo)."""
+        m = self.model
+        factor, scale = self._factor(modulus)
+        if self.method == "local":
+            return factor.local.solve(scale, s_b, h0, s_guess, tol=self.tol,
+                                      far_tol=self.far_tol, max_iterations=self.max_iterations)
+        return newton_condensed(scale * factor.schur, s_b, m.traction, h0, s_guess, tol=self.tol,
+                                max_iterations=self.max_iterations)
+
+    def _rebuild(self, s: np.ndarray, w: np.ndarray):
+        """Bulk (u, eps, hist) of a :class:`SurfaceState` (module docstring)."""
+        m, law = self.model, self.law
+        factor, _ = self._factor(1.0)
+
+        def bulk(surface_values):
+            load = np.zeros(m.basis.N)
+            load[m.surface] = factor.schur @ surface_values
+            out = factor.solve(load)
+            out[m.surface] = surface_values
+            return out
+
+        u = bulk(s)
+        hist = np.stack([stress(law.lam_r, law.mu_r, m.strain.strain(bulk(wj))) for wj in w]) \
+            if len(w) else np.zeros((0, 4, *m.strain.shape))
+        return u, m.strain.strain(u), hist
 
     def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray):
         m = self.model
@@ -148,14 +247,7 @@ class StepSystem:
                                tol=self.tol, max_iterations=self.max_iterations)
         factor, scale = self._factor(modulus)
         u_b = factor.solve(b) / scale
-        if self.method == "local":
-            s, info = factor.local.solve(scale, u_b[m.surface], h0, u_guess[m.surface],
-                                         tol=self.tol, far_tol=self.far_tol,
-                                         max_iterations=self.max_iterations)
-        else:
-            s, info = newton_condensed(scale * factor.schur, u_b[m.surface], m.traction, h0,
-                                       u_guess[m.surface], tol=self.tol,
-                                       max_iterations=self.max_iterations)
+        s, info = self._solve_surface(modulus, u_b[m.surface], h0, u_guess[m.surface])
         f, _ = m.traction.force_vector(s, h0)
         load = np.zeros(m.basis.N)
         load[m.surface] = f

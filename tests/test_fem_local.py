@@ -77,7 +77,7 @@ def test_far_field_estimate_bounds_the_lag_error(step_setup, h0):
         local = StepSystem(model, res.law, "local", tol=1e-9 * z0, max_iterations=60,
                            local_gap=0.5 * z0, far_tol=far_tol * z0)
         new, info = local.advance(start, 1e-4, h0 - 0.1e-9)
-        err = np.max(np.abs(new.u[model.surface] - ref.u[model.surface]))
+        err = np.max(np.abs(local.surface(new) - whole.surface(ref)))
         assert info.active < len(model.surface)
         assert info.far_error > 0.0 and err <= info.far_error
         errors.append(err)

@@ -19,8 +19,20 @@ def _short_case(method: str, relaxation: str = "proportional"):
 
 @pytest.mark.parametrize("relaxation", ["proportional", "shear"])
 def test_condensed_equals_full_newton(relaxation):
-    fast = solve(_short_case("condensed", relaxation))
-    full = solve(_short_case("newton", relaxation))
+    """Also the bulk fields: proportional relaxation steps on the surface alone
+    (fem.stepping, "surface-only stepping") and rebuilds u, strain and
+    internal variables on demand; full Newton carries them in the bulk."""
+    last = {}
+
+    def keep(method):
+        return lambda system, state, index: last.__setitem__(method, state)
+
+    fast = solve(_short_case("condensed", relaxation), on_step=keep("condensed"))
+    full = solve(_short_case("newton", relaxation), on_step=keep("newton"))
+    a, b = last["condensed"], last["newton"]
+    for name in ("u", "eps", "hist"):
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-7 * np.abs(y).max())
     assert len(fast) == len(full)
     np.testing.assert_allclose(fast.t, full.t, rtol=1e-12)
     for name in ("force", "u0", "h_center"):
