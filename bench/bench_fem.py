@@ -1,12 +1,19 @@
 """Benchmark of the FEM audit model (prints times and ratios; not a test).
 
 1. Mesh generation for R_s = 10 um with 1 nm pole elements.
-2. The default case (MODEL.md section 8 case 3, 1 um/s, R_s = 10 um) on the
-   default mesh and on one uniform refinement: pull-off change.
-3. Fast (condensed) vs plain full-Newton step solver on a short drive.
-4. Optionally (``--halfspace``) the half-space solver on the same case.
+2. The table: MODEL.md section 8 case 3 (1 um/s) at R_s = 10, 20, 100 um
+   with the default FEM (contact-local block, surface-only stepping):
+   DOFs, surface DOFs, largest nonlinear block, steps, CPU and wall
+   time, pull-off against the half-space solver refined 4x (dr / 4,
+   step_tol / 16) run in the same process.
+3. Speed-up of the contact-local block over the whole surface block
+   (``fem.method = "condensed"``, the previous fast path) on a short
+   drive through the jump in (4 -> -2 nm) at the same radii.
+4. Optionally (``--soft``) case 3 with E_inf = 1e8 Pa, E_0 = 1e9 Pa at
+   R_s = 10 um, and (``--refined``) one uniform mesh refinement at 10 um.
 
-Run one at a time on a shared machine: ``python bench/bench_fem.py``.
+Run one at a time on a shared machine: ``python bench/bench_fem.py``
+(about 15-30 min; ``--radii 10`` for a quick look).
 """
 
 from __future__ import annotations
@@ -23,45 +30,76 @@ from vecontact.case import default_case
 from vecontact.observables import summary
 
 
-def _line(name, r):
-    s = summary(r)
-    print(f"{name:<28} pull-off {s['pull_off_force_N'] * 1e9:9.3f} nN"
-          f"  loop {s['dissipated_energy_J'] * 1e18:9.1f} aJ"
-          f"  a_max {s['max_contact_radius_m'] * 1e9:6.1f} nm  steps {len(r):5d}  {r.wall_time:7.1f} s"
-          f"  dofs {r.settings['n_dofs']}")
-    return s
+def _timed(fn, case):
+    cpu, wall = time.process_time(), time.perf_counter()
+    r = fn(case)
+    return r, time.process_time() - cpu, time.perf_counter() - wall
+
+
+def _halfspace_refined(case):
+    import halfspace
+    from halfspace.model import discretization
+
+    _, dr = discretization(case)
+    return halfspace.solve(case.with_overrides(
+        {"numerics.dr": dr / 4, "numerics.step_tol": case.numerics.step_tol / 16}))
+
+
+def _row(label, case, hs: bool):
+    r, cpu, wall = _timed(solve, case)
+    s, d = summary(r), r.diagnostics
+    pull = s["pull_off_force_N"]
+    text = (f"{label:<10} {r.settings['n_dofs']:>7d} {r.settings['n_surface_dofs']:>6d} "
+            f"{d['max_block_size']:>6d} {len(r):>6d} {cpu:>8.1f} {wall:>8.1f} "
+            f"{pull * 1e9:>11.3f}")
+    if hs:
+        ref = _halfspace_refined(case)
+        p_ref = summary(ref)["pull_off_force_N"]
+        text += f" {p_ref * 1e9:>11.3f} {100 * (pull / p_ref - 1):>+8.3f}"
+    print(text + f"   far-field err {d['max_far_error_m']:.1e} m, q {d['max_far_contraction']:.3f}",
+          flush=True)
+    return r
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--halfspace", action="store_true")
-    ap.add_argument("--skip-refined", action="store_true")
+    ap.add_argument("--radii", default="10,20,100", help="R_s values in um (comma separated)")
+    ap.add_argument("--no-halfspace", action="store_true")
+    ap.add_argument("--no-speedup", action="store_true")
+    ap.add_argument("--soft", action="store_true")
+    ap.add_argument("--refined", action="store_true")
     args = ap.parse_args()
+    radii = [float(x) * 1e-6 for x in args.radii.split(",") if x]
 
     t = time.perf_counter()
     m = build_sphere_mesh(MeshSpec(10e-6, 1e-9, resolve(default_case()).spec.fine_radius, 0.3))
     print(f"mesh R_s = 10 um, 1 nm pole: {time.perf_counter() - t:.2f} s")
     print(format_quality(mesh_quality(m)))
 
-    case = default_case()
-    base = _line("default mesh", solve(case))
-    if not args.skip_refined:
-        fine = _line("one uniform refinement", solve(case.with_overrides({"fem.refinements": 1})))
-        print(f"pull-off change under refinement: "
-              f"{abs(fine['pull_off_force_N'] / base['pull_off_force_N'] - 1) * 100:.3f} %")
+    print("\ncase 3, 1 um/s, default FEM (method local); times in s; pull-off in nN")
+    print(f"{'R_s':<10} {'DOFs':>7} {'surf':>6} {'block':>6} {'steps':>6} {'cpu':>8} {'wall':>8} "
+          f"{'pull-off':>11} {'HS ref 4x':>11} {'diff %':>8}")
+    for radius in radii:
+        _row(f"{radius * 1e6:g} um", default_case().with_overrides({"geometry.radius": radius}),
+             not args.no_halfspace)
+    if args.soft:
+        soft = default_case().with_overrides({"material.E_inf": 1e8, "material.E_0": 1e9})
+        _row("soft 10um", soft, not args.no_halfspace)
+    if args.refined:
+        _row("10um ref1", default_case().with_overrides({"fem.refinements": 1}), False)
 
-    short = case.with_overrides({"drive.start": 6e-9, "drive.turn": 1.5e-9})
-    fast = solve(short)
-    full = solve(short.with_overrides({"fem.method": "newton"}))
-    print(f"short drive: condensed {fast.wall_time:.2f} s, full Newton {full.wall_time:.2f} s, "
-          f"speed-up {full.wall_time / fast.wall_time:.1f}x")
-    if args.halfspace:
-        import halfspace
-
-        hs = halfspace.solve(case)
-        s = summary(hs)
-        print(f"halfspace: pull-off {s['pull_off_force_N'] * 1e9:.3f} nN, loop "
-              f"{s['dissipated_energy_J'] * 1e18:.1f} aJ, {hs.wall_time:.1f} s")
+    if not args.no_speedup:
+        print("\nshort drive 4 -> -2 nm: contact-local block vs whole surface block (CPU s)")
+        for radius in radii:
+            short = default_case().with_overrides(
+                {"geometry.radius": radius, "drive.start": 4e-9, "drive.turn": -2e-9})
+            loc, c_loc, _ = _timed(solve, short)
+            whole, c_whole, _ = _timed(solve, short.with_overrides({"fem.method": "condensed"}))
+            f_loc, f_whole = summary(loc)["pull_off_force_N"], summary(whole)["pull_off_force_N"]
+            print(f"R_s {radius * 1e6:5g} um: block {loc.diagnostics['max_block_size']:5d} of "
+                  f"{loc.settings['n_surface_dofs']:5d}, local {c_loc:7.1f} s, whole {c_whole:7.1f} s,"
+                  f" speed-up {c_whole / c_loc:5.2f}x, pull-off difference "
+                  f"{abs(f_loc / f_whole - 1):.1e}", flush=True)
     print(f"peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

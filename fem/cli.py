@@ -9,6 +9,7 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
+    from vecontact.case import FemSettings
     from vecontact.cli import add_case_arguments
 
     p = subparsers.add_parser("fem", help="finite-element model of a finite sphere (audit)")
@@ -20,7 +21,7 @@ def register(subparsers) -> None:
                    help="also write the steps at this nominal separation, m (repeatable)")
     p.add_argument("--vtk-3d", action="store_true", help="also write 3-D revolved surfaces")
     p.add_argument("--no-png", action="store_true", help="no off-screen PNG of the contact zone")
-    p.add_argument("--method", choices=("condensed", "newton"), help="step solver (fem.method)")
+    p.add_argument("--method", choices=FemSettings.METHODS, help="step solver (fem.method)")
     p.set_defaults(func=_run)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import asdict, dataclass
 
@@ -10,7 +11,9 @@ from meshes.graded import MeshSpec
 from vecontact.case import Case
 from vecontact.errors import CaseError
 
-__all__ = ["Resolved", "resolve"]
+__all__ = ["Resolved", "edge_zone_width", "fine_radius_estimate", "jkr_contact_radius", "resolve"]
+
+log = logging.getLogger(__name__)
 
 #: the pole element must resolve the force law: at most this many z0
 MAX_POLE_ELEMENT_OVER_Z0 = 4.0
@@ -51,10 +54,54 @@ def _geometry_radius(case: Case) -> float:
     return sphere_radius_factor(fem.counterface) * geo.radius
 
 
+#: pole elements per adhesive-zone width below which a warning is logged
+ELEMENTS_PER_EDGE_ZONE = 0.25
+
+
+def jkr_contact_radius(radius: float, penetration: float, modulus: float, work: float) -> float:
+    """JKR contact radius (m) at a penetration (m), fixed grips.
+
+    ``delta = a^2 / R - sqrt(2 pi w a / E*)`` (E* = E/2, MODEL.md section
+    3; w the work of adhesion), solved for the stable (outer) root by
+    the contracting fixed point ``a = sqrt(R (delta + sqrt(2 pi w a / E*)))``.
+    """
+    contact_modulus = 0.5 * modulus
+    a = math.sqrt(radius * max(penetration, 0.0)) + 1e-12
+    for _ in range(200):
+        a_new = math.sqrt(radius * (penetration + math.sqrt(2 * math.pi * work * a / contact_modulus)))
+        if abs(a_new - a) <= 1e-12 * a_new:
+            break
+        a = a_new
+    return a_new
+
+
+def edge_zone_width(modulus: float, z0: float, work: float) -> float:
+    """Width (m) of the adhesive zone at a contact edge, ``(pi/64) E z0^2 / w``.
+
+    Where the crack-tip opening ``sqrt(32 w x / (pi E*))`` reaches z0
+    (the same estimate the half-space solver uses; restated here so the
+    FEM stays an independent path).
+    """
+    return math.pi / 64 * modulus * z0**2 / work
+
+
 def fine_radius_estimate(case: Case, sphere_radius: float) -> float:
-    """Surface radius (m) the contact can reach: Hertz radius at the deepest h0, padded."""
-    depth = max(0.0, -case.drive.h0_min) + 6.0 * case.forces.z0
-    return min(0.5 * sphere_radius, 1.35 * math.sqrt(case.radius * depth))
+    """Surface radius (m) the contact edge can reach, known before the run.
+
+    The larger of the Hertz radius at the deepest h0 (padded, the former
+    estimate) and the JKR radius with the relaxed modulus, the softest
+    one (a bound on the viscoelastic contact: 411 nm against 381 nm for
+    case 3). JKR exceeds the padded Hertz radius only for soft, adhesive
+    spheres: at E_inf = 1e8 Pa, R = 10 um the half-space solver's largest
+    contact is 495 nm, the padded Hertz radius 487 nm, JKR 590 nm. So case 3
+    keeps its mesh at every R_s.
+    """
+    z0 = case.forces.z0
+    depth = max(0.0, -case.drive.h0_min)
+    hertz = 1.35 * math.sqrt(case.radius * (depth + 6.0 * z0))
+    jkr = jkr_contact_radius(case.radius, depth + z0, case.material.E_inf,
+                             case.forces.work_of_adhesion)
+    return min(0.5 * sphere_radius, max(hertz, jkr))
 
 
 def resolve(case: Case) -> Resolved:
@@ -83,6 +130,11 @@ def resolve(case: Case) -> Resolved:
     if largest < fem.pole_element_size or largest > implied / 4:
         raise CaseError("fem.max_element_size",
                         f"must be in [pole_element_size, R_s/4 = {implied / 4:g} m]")
+    zone = edge_zone_width(case.material.E_inf, z0, case.forces.work_of_adhesion)
+    if fem.pole_element_size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
+        log.warning("fem.pole_element_size %.3g m is coarser than %g x the adhesive zone "
+                    "(%.3g m at E_inf): the contact edge is under-resolved", fem.pole_element_size,
+                    1 / ELEMENTS_PER_EDGE_ZONE, zone)
     spec = MeshSpec(implied, fem.pole_element_size, fine, fem.growth, largest, fem.refinements)
     law = sphere_law(case.material, fem.poisson, fem.counterface, fem.relaxation)
     return Resolved(implied, sphere_radius_factor(fem.counterface), spec, law)
