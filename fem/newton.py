@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
+from scipy.linalg.lapack import dpotrs
 from scipy.sparse.linalg import splu
 
 __all__ = ["NewtonInfo", "NewtonFailure", "newton_condensed", "newton_full"]
@@ -57,8 +58,10 @@ CHORD_CONTRACTION = 0.3
 ENERGY_ROUNDOFF = 1e-14
 #: preconditioned CG with an earlier Cholesky factor: relative residual ...
 PCG_RTOL = 1e-10
-#: ... reached in at most this many iterations, else the Hessian is refactored
+#: ... reached in at most this many iterations, else the Hessian is refactored;
 PCG_MAX_ITERATIONS = 30
+#: below this block size a factorization costs less than the CG overhead
+PCG_MIN_SIZE = 600
 
 
 class NewtonFailure(RuntimeError):
@@ -185,8 +188,16 @@ def _block_krylov(H: np.ndarray, start: np.ndarray, blocks: int) -> np.ndarray:
     return np.hstack(out)
 
 
+def _cho_solve(cho, x):
+    """``cho_solve`` without its per-call checks (it is called thousands of times)."""
+    out, info = dpotrs(cho[0], x, lower=cho[1])
+    if info != 0:  # pragma: no cover - LAPACK argument error
+        raise ValueError(f"dpotrs failed ({info})")
+    return out
+
+
 def _cho_solver(cho):
-    return lambda x: sla.cho_solve(cho, x, check_finite=False)
+    return lambda x: _cho_solve(cho, x)
 
 
 def _pcg(matvec, rhs, cho, *, rtol=PCG_RTOL, max_iterations=PCG_MAX_ITERATIONS):
@@ -197,7 +208,7 @@ def _pcg(matvec, rhs, cho, *, rtol=PCG_RTOL, max_iterations=PCG_MAX_ITERATIONS):
     """
     x = np.zeros_like(rhs)
     r = rhs.copy()
-    z = sla.cho_solve(cho, r, check_finite=False)
+    z = _cho_solve(cho, r)
     p, rz = z.copy(), r @ z
     limit = (rtol * np.linalg.norm(rhs)) ** 2
     for _ in range(max_iterations):
@@ -210,7 +221,7 @@ def _pcg(matvec, rhs, cho, *, rtol=PCG_RTOL, max_iterations=PCG_MAX_ITERATIONS):
         r -= alpha * q
         if r @ r <= limit:
             return x
-        z = sla.cho_solve(cho, r, check_finite=False)
+        z = _cho_solve(cho, r)
         rz, rz_old = r @ z, rz
         p = z + (rz / rz_old) * p
     return None
@@ -267,7 +278,7 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, ca
         if chord is not None:
             # chord step with the factor of an earlier iterate: in the quadratic
             # regime the Hessian barely changes and refactoring is most of the cost
-            d = -sla.cho_solve(chord, g, check_finite=False)
+            d = -_cho_solve(chord, g)
             size = np.max(np.abs(d))
             if size <= CHORD_CONTRACTION * last:
                 if size < 0.5 * tol:  # error <= size / (1 - contraction)
@@ -279,7 +290,7 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, ca
                     chord = None
                 continue
             chord = None  # poor contraction: refactor at this iterate
-        if cache is not None and cache.get(scale) is not None:
+        if cache is not None and len(s) >= PCG_MIN_SIZE and cache.get(scale) is not None:
             tangent = traction.tangent(s, h0)
 
             def matvec(x, tangent=tangent):
@@ -307,7 +318,7 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, ca
         if cho is not None:
             if cache is not None:
                 cache.put(scale, cho)
-            d = -sla.cho_solve(cho, g, check_finite=False)
+            d = -_cho_solve(cho, g)
             size = np.max(np.abs(d))
             if size < tol:
                 return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
