@@ -49,7 +49,7 @@ from dataclasses import replace
 import numpy as np
 import scipy.linalg as sla
 
-from fem.newton import FactorCache, NewtonFailure, NewtonInfo, newton_condensed
+from fem.newton import NewtonFailure, NewtonInfo, cho_solve, newton_condensed
 
 __all__ = ["ContactLocal"]
 
@@ -59,6 +59,8 @@ log = logging.getLogger(__name__)
 MAX_CONTRACTION = 0.5
 #: far-field updates before the zone is grown
 MAX_PASSES = 12
+#: Hessian factors kept for the next steps (by stiffness scale, i.e. step size)
+KEEP_FACTORS = 4
 #: pad the zone by this share of its size (at least MIN_PAD DOFs) ...
 PAD = 0.1
 MIN_PAD = 16
@@ -120,7 +122,7 @@ class ContactLocal:
         self._stiffness = 0.5 * (K + K.T)
         rows = self._row_last < n_a
         self._active = (self.traction.restricted(rows, n_a), ~rows)
-        self._cache = FactorCache(n_a)
+        self._last_factor = {}  # the previous step's factor, by stiffness scale
         self.n_active = n_a
         self.n_rebuilds += 1
         log.debug("contact-local block: %d of %d surface DOFs", n_a, n)
@@ -177,8 +179,12 @@ class ContactLocal:
         f_far = far_force(s0)
         s_star = s_b + C @ f_far
         s_a, info = newton_condensed(K, s_star[:n_a], trac_a, h0, s0[:n_a], tol=tol,
-                                     max_iterations=max_iterations, cache=self._cache,
-                                     scale=scale)
+                                     max_iterations=max_iterations,
+                                     start_factor=self._last_factor.get(scale))
+        self._last_factor.pop(scale, None)
+        self._last_factor[scale] = info.factor
+        if len(self._last_factor) > KEEP_FACTORS:  # a few step sizes recur; forget the oldest
+            self._last_factor.pop(next(iter(self._last_factor)))
         s, f_a = whole(s_a)
         passes, previous, q = 0, math.inf, 0.0
         while True:
@@ -190,10 +196,7 @@ class ContactLocal:
             f_far = f_new
             # chord step of the active problem under the new far-field load
             g = K @ (s_a - s_star[:n_a]) - f_a
-            step = info.solver(g)
-            if step is None:
-                raise _ZoneTooSmall("chord step of the far-field update failed", s)
-            s_a = s_a - step
+            s_a = s_a - cho_solve(info.factor, g)
             s_new, f_a = whole(s_a)
             delta = float(np.max(np.abs(s_new - s)))
             s = s_new
@@ -204,8 +207,7 @@ class ContactLocal:
                 if q > MAX_CONTRACTION:
                     raise _ZoneTooSmall(f"contraction {q:.2f}", s)
             previous = delta
-        return s, replace(info, active=n_a, passes=passes, far_error=delta, contraction=q,
-                          solver=None)
+        return s, replace(info, active=n_a, passes=passes, far_error=delta, contraction=q)
 
 
 class _ZoneTooSmall(Exception):

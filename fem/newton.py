@@ -45,7 +45,7 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrs
 from scipy.sparse.linalg import splu
 
-__all__ = ["NewtonInfo", "NewtonFailure", "newton_condensed", "newton_full"]
+__all__ = ["NewtonInfo", "NewtonFailure", "cho_solve", "newton_condensed", "newton_full"]
 
 log = logging.getLogger(__name__)
 #: block Krylov depth of the trust-region subspace
@@ -56,12 +56,6 @@ CHORD_ONSET = 0.1
 CHORD_CONTRACTION = 0.3
 #: energy changes below this share of the energy are round-off
 ENERGY_ROUNDOFF = 1e-14
-#: preconditioned CG with an earlier Cholesky factor: relative residual ...
-PCG_RTOL = 1e-10
-#: ... reached in at most this many iterations, else the Hessian is refactored;
-PCG_MAX_ITERATIONS = 30
-#: below this block size a factorization costs less than the CG overhead
-PCG_MIN_SIZE = 600
 
 
 class NewtonFailure(RuntimeError):
@@ -77,8 +71,9 @@ class NewtonInfo:
     passes: int = 0  #: far-field updates of the contact-local block
     far_error: float = 0.0  #: m, last far-field change (bounds the lag error)
     contraction: float = 0.0  #: measured contraction of the far-field iteration
-    #: ``x -> H^-1 x`` with the converged Hessian (the caller's chord steps)
-    solver: object = field(default=None, repr=False, compare=False)
+    #: Cholesky factor (scipy cho_factor) of the last Hessian used: for the
+    #: caller's chord steps and as the start of the next step
+    factor: object = field(default=None, repr=False, compare=False)
 
 
 def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
@@ -188,7 +183,7 @@ def _block_krylov(H: np.ndarray, start: np.ndarray, blocks: int) -> np.ndarray:
     return np.hstack(out)
 
 
-def _cho_solve(cho, x):
+def cho_solve(cho, x):
     """``cho_solve`` without its per-call checks (it is called thousands of times)."""
     out, info = dpotrs(cho[0], x, lower=cho[1])
     if info != 0:  # pragma: no cover - LAPACK argument error
@@ -196,69 +191,17 @@ def _cho_solve(cho, x):
     return out
 
 
-def _cho_solver(cho):
-    return lambda x: _cho_solve(cho, x)
-
-
-def _pcg(matvec, rhs, cho, *, rtol=PCG_RTOL, max_iterations=PCG_MAX_ITERATIONS):
-    """``H x = rhs`` by CG preconditioned with the Cholesky factor of a nearby H.
-
-    Returns x, or None when it does not reach ``rtol`` in time or meets
-    non-positive curvature (H indefinite: the caller factorizes).
-    """
-    x = np.zeros_like(rhs)
-    r = rhs.copy()
-    z = _cho_solve(cho, r)
-    p, rz = z.copy(), r @ z
-    limit = (rtol * np.linalg.norm(rhs)) ** 2
-    for _ in range(max_iterations):
-        q = matvec(p)
-        curvature = p @ q
-        if curvature <= 0.0:
-            return None
-        alpha = rz / curvature
-        x += alpha * p
-        r -= alpha * q
-        if r @ r <= limit:
-            return x
-        z = _cho_solve(cho, r)
-        rz, rz_old = r @ z, rz
-        p = z + (rz / rz_old) * p
-    return None
-
-
-class FactorCache:
-    """Cholesky factors of earlier steps' Hessians, by stiffness scale.
-
-    Between steps the Hessian changes only where the gap did (near the
-    contact edge), so an earlier factor preconditions CG well: a few
-    ``n^2`` iterations instead of an ``n^3/3`` factorization.
-    """
-
-    def __init__(self, n: int, size: int = 4):
-        self.n, self.size = n, size
-        self._factors: dict[float, object] = {}
-
-    def get(self, scale: float):
-        return self._factors.get(scale)
-
-    def put(self, scale: float, cho) -> None:
-        self._factors.pop(scale, None)
-        if len(self._factors) >= self.size:
-            self._factors.pop(next(iter(self._factors)))
-        self._factors[scale] = cho
-
-
-def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, cache=None,
-                     scale=1.0):
+def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60,
+                     start_factor=None):
     """Solve the condensed step problem; return (s, NewtonInfo).
 
     ``tol`` is the convergence limit on ``max |delta s|`` (m); only a
-    Newton step on a positive definite Hessian can converge. With a
-    :class:`FactorCache` ``cache``, Newton systems are first solved by CG
-    preconditioned with the cached factor of the same ``scale`` (an
-    earlier step's Hessian), and a fresh factor replaces it when CG
-    needs too many iterations.
+    Newton step on a positive definite Hessian can converge.
+    ``start_factor``: Cholesky factor of an earlier Hessian of the same
+    block (the previous step's) to begin with chord steps: between steps
+    the Hessian changes only where the gap did, and a chord step costs
+    two triangular solves against a factorization (~1/14 of it at
+    n = 1400, measured).
     """
     s = s0.copy()
     radius = traction.forces.z0  # initial trust radius (m); adapted below
@@ -271,58 +214,36 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60, ca
         return bool(np.all(traction.gap(x, h0) > 0.0))
 
     n_trust, previous = 0, None
-    chord, last = None, math.inf  # Cholesky factor kept while Newton contracts fast
+    chord, last = start_factor, math.inf  # Cholesky factor kept while Newton contracts fast
     for it in range(1, max_iterations + 1):
         f, _ = traction.force_vector(s, h0)
         g = schur @ (s - s_b) - f
         if chord is not None:
             # chord step with the factor of an earlier iterate: in the quadratic
             # regime the Hessian barely changes and refactoring is most of the cost
-            d = -_cho_solve(chord, g)
+            d = -cho_solve(chord, g)
             size = np.max(np.abs(d))
             if size <= CHORD_CONTRACTION * last:
                 if size < 0.5 * tol:  # error <= size / (1 - contraction)
                     return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))),
-                                             active=len(s), solver=_cho_solver(chord))
+                                             active=len(s), factor=chord)
                 s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
                 s, previous, last = s_new, s_new - s, size
                 if alpha < 1.0:
                     chord = None
                 continue
             chord = None  # poor contraction: refactor at this iterate
-        if cache is not None and len(s) >= PCG_MIN_SIZE and cache.get(scale) is not None:
-            tangent = traction.tangent(s, h0)
-
-            def matvec(x, tangent=tangent):
-                return schur @ x - tangent @ x
-
-            # an iteration costs ~2 n^2 of the factorization's n^3 / 3: allow
-            # a share of n of them before factorizing instead
-            d = _pcg(matvec, -g, cache.get(scale),
-                     max_iterations=min(PCG_MAX_ITERATIONS, max(4, len(s) // 40)))
-            if d is not None:
-                size = np.max(np.abs(d))
-                if size < tol:
-                    pre = cache.get(scale)
-                    return s + d, NewtonInfo(
-                        it, n_trust, float(np.max(np.abs(g))), active=len(s),
-                        solver=lambda x, pre=pre, mv=matvec: _pcg(mv, x, pre, max_iterations=len(x)))
-                s_new, _ = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
-                s, previous, last = s_new, s_new - s, size
-                continue
         H = schur - traction.tangent(s, h0).toarray()
         try:
             cho = sla.cho_factor(H, check_finite=False)
         except np.linalg.LinAlgError:
             cho = None
         if cho is not None:
-            if cache is not None:
-                cache.put(scale, cho)
-            d = -_cho_solve(cho, g)
+            d = -cho_solve(cho, g)
             size = np.max(np.abs(d))
             if size < tol:
                 return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
-                                         solver=_cho_solver(cho))
+                                         factor=cho)
             s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
             if alpha == 1.0 and size <= CHORD_ONSET * last:
                 chord = cho  # quadratic convergence has set in

@@ -392,7 +392,7 @@ class FemSettings:
     sphere_radius: float | None = None  #: m, default from the geometry
     method: str = "local"  # local (contact-local block) | condensed (whole surface) | newton (full)
     local_gap: float | None = None  #: m, nonlinear block: gap within this of the smallest (3 z0)
-    far_tol: float = 1e-9  # far-field lag of the local block converged to far_tol * z0
+    far_tol: float = 1e-7  # far-field lag of the local block converged to far_tol * z0
     gap_tol: float = 0.05  # largest relative change of a surface gap per step
     max_drive_step: float = 0.125e-9  #: m of h0 per step
     newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
