@@ -102,6 +102,7 @@ class ContactLocal:
         self.n_active = 0
         self._stiffness = None  # K_A of the current zone (unit scale)
         self._active = None  # (restricted traction, far mask) of the current zone
+        self._last_factor = {}  # the previous steps' Hessian factors, by stiffness scale
         self.n_rebuilds = 0
         self.seconds = time.perf_counter() - start  #: building the compliance
 
@@ -122,7 +123,7 @@ class ContactLocal:
         self._stiffness = 0.5 * (K + K.T)
         rows = self._row_last < n_a
         self._active = (self.traction.restricted(rows, n_a), ~rows)
-        self._last_factor = {}  # the previous step's factor, by stiffness scale
+        self._last_factor = {}  # factors of the former zone do not fit
         self.n_active = n_a
         self.n_rebuilds += 1
         log.debug("contact-local block: %d of %d surface DOFs", n_a, n)
