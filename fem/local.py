@@ -57,6 +57,8 @@ log = logging.getLogger(__name__)
 
 #: contraction of the far-field iteration above which the zone is grown
 MAX_CONTRACTION = 0.5
+#: the zone's gap margin grows at most this much over a run
+MAX_GAP_GROWTH = 16.0
 #: far-field updates before the zone is grown
 MAX_PASSES = 12
 #: Hessian factors kept for the next steps (by stiffness scale, i.e. step size)
@@ -91,7 +93,7 @@ class ContactLocal:
         self.compliance = sla.cho_solve(cho, np.eye(n), check_finite=False)
         self.compliance = 0.5 * (self.compliance + self.compliance.T)
         self.traction = traction
-        self.local_gap = local_gap
+        self.initial_gap = self.local_gap = local_gap
         Phi = traction.Phi
         lengths = np.diff(Phi.indptr)
         last = np.zeros(Phi.shape[0], dtype=int)
@@ -145,9 +147,13 @@ class ContactLocal:
                                         max_iterations=max_iterations)
             except _ZoneTooSmall as exc:
                 # the far field does not contract fast enough: widen the zone
-                # (from the latest iterate) and solve the step again
+                # (from the latest iterate) and solve the step again; keep the
+                # wider zone for the coming steps, or the next step would shrink
+                # it again and rebuild K_A twice per step
                 s = exc.s
-                log.debug("contact-local block: widening (%s)", exc)
+                self.local_gap = min(2.0 * self.local_gap, MAX_GAP_GROWTH * self.initial_gap)
+                local_gap = max(2.0 * local_gap, self.local_gap)
+                log.debug("contact-local block: widening to %.3g m (%s)", local_gap, exc)
             except NewtonFailure:
                 # a zone chosen from the initial guess may miss where the step
                 # brings the surfaces into contact (a jump in): try once wider,
@@ -155,8 +161,7 @@ class ContactLocal:
                 if retried or self.n_active == len(self.compliance):
                     raise
                 retried = True
-                s = s0
-            local_gap *= 4.0
+                s, local_gap = s0, 4.0 * local_gap
         raise NewtonFailure("contact-local block: far-field iteration does not contract")
 
     def _solve_zone(self, scale, s_b, h0, s0, *, tol, far_tol, max_iterations):
