@@ -12,8 +12,9 @@
 4. Optionally (``--soft``) case 3 with E_inf = 1e8 Pa, E_0 = 1e9 Pa at
    R_s = 10 um, and (``--refined``) one uniform mesh refinement at 10 um.
 
-Run one at a time on a shared machine: ``python bench/bench_fem.py``
-(about 15-30 min; ``--radii 10`` for a quick look).
+Run one at a time on a shared machine: ``python bench/bench_fem.py``.
+The 100 um rows dominate (the loop ~14 min CPU, the whole-block short
+drive longer); ``--radii 10,20`` takes a few minutes.
 """
 
 from __future__ import annotations
