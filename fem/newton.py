@@ -37,14 +37,15 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
+from scipy.linalg.lapack import dpotrs
 from scipy.sparse.linalg import splu
 
-__all__ = ["NewtonInfo", "NewtonFailure", "newton_condensed", "newton_full"]
+__all__ = ["NewtonInfo", "NewtonFailure", "cho_solve", "newton_condensed", "newton_full"]
 
 log = logging.getLogger(__name__)
 #: block Krylov depth of the trust-region subspace
@@ -66,6 +67,13 @@ class NewtonInfo:
     iterations: int
     shifted: int  #: iterations on an indefinite Hessian (trust-region steps)
     residual: float  #: final max |gradient| (N)
+    active: int = 0  #: size of the nonlinear block (0: not reported)
+    passes: int = 0  #: far-field updates of the contact-local block
+    far_error: float = 0.0  #: m, last far-field change (bounds the lag error)
+    contraction: float = 0.0  #: measured contraction of the far-field iteration
+    #: Cholesky factor (scipy cho_factor) of the last Hessian used: for the
+    #: caller's chord steps and as the start of the next step
+    factor: object = field(default=None, repr=False, compare=False)
 
 
 def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
@@ -175,11 +183,25 @@ def _block_krylov(H: np.ndarray, start: np.ndarray, blocks: int) -> np.ndarray:
     return np.hstack(out)
 
 
-def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
+def cho_solve(cho, x):
+    """``cho_solve`` without its per-call checks (it is called thousands of times)."""
+    out, info = dpotrs(cho[0], x, lower=cho[1])
+    if info != 0:  # pragma: no cover - LAPACK argument error
+        raise ValueError(f"dpotrs failed ({info})")
+    return out
+
+
+def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60,
+                     start_factor=None):
     """Solve the condensed step problem; return (s, NewtonInfo).
 
     ``tol`` is the convergence limit on ``max |delta s|`` (m); only a
     Newton step on a positive definite Hessian can converge.
+    ``start_factor``: Cholesky factor of an earlier Hessian of the same
+    block (the previous step's) to begin with chord steps: between steps
+    the Hessian changes only where the gap did, and a chord step costs
+    two triangular solves against a factorization (~1/14 of it at
+    n = 1400, measured).
     """
     s = s0.copy()
     radius = traction.forces.z0  # initial trust radius (m); adapted below
@@ -192,18 +214,19 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
         return bool(np.all(traction.gap(x, h0) > 0.0))
 
     n_trust, previous = 0, None
-    chord, last = None, math.inf  # Cholesky factor kept while Newton contracts fast
+    chord, last = start_factor, math.inf  # Cholesky factor kept while Newton contracts fast
     for it in range(1, max_iterations + 1):
         f, _ = traction.force_vector(s, h0)
         g = schur @ (s - s_b) - f
         if chord is not None:
             # chord step with the factor of an earlier iterate: in the quadratic
             # regime the Hessian barely changes and refactoring is most of the cost
-            d = -sla.cho_solve(chord, g, check_finite=False)
+            d = -cho_solve(chord, g)
             size = np.max(np.abs(d))
             if size <= CHORD_CONTRACTION * last:
                 if size < 0.5 * tol:  # error <= size / (1 - contraction)
-                    return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+                    return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))),
+                                             active=len(s), factor=chord)
                 s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
                 s, previous, last = s_new, s_new - s, size
                 if alpha < 1.0:
@@ -216,10 +239,11 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60):
         except np.linalg.LinAlgError:
             cho = None
         if cho is not None:
-            d = -sla.cho_solve(cho, g, check_finite=False)
+            d = -cho_solve(cho, g)
             size = np.max(np.abs(d))
             if size < tol:
-                return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))))
+                return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
+                                         factor=cho)
             s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
             if alpha == 1.0 and size <= CHORD_ONSET * last:
                 chord = cho  # quadratic convergence has set in
