@@ -1,7 +1,7 @@
 """Benchmark of the FEM audit model (prints times and ratios; not a test).
 
 1. Mesh generation for R_s = 10 um with 1 nm pole elements.
-2. The table: MODEL.md section 8 case 3 (1 um/s) at R_s = 10, 20, 100 um
+2. The table: docs/model.md §8 case 3 (1 um/s) at R_s = 10, 20, 100 um
    with the default FEM (contact-local block, surface-only stepping):
    DOFs, surface DOFs, largest nonlinear block, steps, CPU and wall
    time, pull-off against the half-space solver refined 4x (dr / 4,

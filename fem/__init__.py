@@ -2,7 +2,7 @@
 
 Axisymmetric small-strain scikit-fem model (quadratic triangles) of a
 finite sphere of radius R_s against a rigid flat or an identical sphere
-(MODEL.md section 9), driven by the same case as the half-space solver
+(docs/model.md §9), driven by the same case as the half-space solver
 and returning the same :class:`vecontact.result.Result`. Modules:
 ``material`` (creep -> Prony, the 3-D law), ``forms`` (axisymmetric
 stiffness, strain operator), ``traction`` (gap, surface force, tangent),

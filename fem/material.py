@@ -1,6 +1,6 @@
-r"""Viscoelastic law of the sphere (MODEL.md section 4), SI units.
+r"""Viscoelastic law of the sphere (docs/model.md §4), SI units.
 
-The case gives the creep compliance of the contact modulus E (MODEL.md
+The case gives the creep compliance of the contact modulus E (docs/model.md
 section 3), a generalized Kelvin-Voigt series
 
 .. math:: C(t) = 1/E_0 + \sum_k (1/E_k)(1 - e^{-t/\tau_k}).
@@ -52,7 +52,7 @@ __all__ = [
 
 
 def sphere_modulus_factor(poisson: float, counterface: str) -> float:
-    """``kappa`` with ``E_s = kappa E`` (MODEL.md sections 3 and 9).
+    """``kappa`` with ``E_s = kappa E`` (docs/model.md §3 and §9).
 
     A rigid flat: ``2/E = (1-nu^2)/E_s``, so ``kappa = (1-nu^2)/2``; an
     identical sphere: ``2/E = 2(1-nu^2)/E_s``, so ``kappa = 1-nu^2``.

@@ -40,7 +40,7 @@ class Resolved:
 
 
 def _geometry_radius(case: Case) -> float:
-    """R_s implied by the geometry and the counterface (MODEL.md section 9)."""
+    """R_s implied by the geometry and the counterface (docs/model.md §9)."""
     fem, geo = case.fem, case.geometry
     if geo.radius_1 is not None:
         r1, r2 = geo.radius_1, geo.radius_2
@@ -61,7 +61,7 @@ ELEMENTS_PER_EDGE_ZONE = 0.25
 def jkr_contact_radius(radius: float, penetration: float, modulus: float, work: float) -> float:
     """JKR contact radius (m) at a penetration (m), fixed grips.
 
-    ``delta = a^2 / R - sqrt(2 pi w a / E*)`` (E* = E/2, MODEL.md section
+    ``delta = a^2 / R - sqrt(2 pi w a / E*)`` (E* = E/2, docs/model.md section
     3; w the work of adhesion), solved for the stable (outer) root by
     the contracting fixed point ``a = sqrt(R (delta + sqrt(2 pi w a / E*)))``.
     """

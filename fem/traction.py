@@ -1,4 +1,4 @@
-r"""Van der Waals traction on the sphere's surface (MODEL.md section 9).
+r"""Van der Waals traction on the sphere's surface (docs/model.md §9).
 
 The sphere (radius R_s, centre at the origin) faces the counterface below
 it. A surface point at reference radius r, displaced by ``u_z``, has the
