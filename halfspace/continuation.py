@@ -34,7 +34,7 @@ from halfspace.equilibrium import (
     u_on,
 )
 
-__all__ = ["CurvePoint", "between", "land", "trace"]
+__all__ = ["CurvePoint", "between", "golden_section", "land", "trace"]
 
 
 @dataclass(frozen=True)
@@ -227,3 +227,29 @@ def between(a: Evaluation, b: Evaluation, w: float):
         return mb.scaled(scale / mb.kernel_scale), a.u + w * (b.u - a.u)
     ua = u_on(a, mb)
     return mb, ua + w * (b.u - ua)
+
+
+def golden_section(solve: Callable[[float], Evaluation], lo: float, hi: float,
+                   objective: Callable[[Evaluation], float], *, tol: float,
+                   max_iter: int = 40) -> Evaluation:
+    """The state ``solve(x)``, x in [lo, hi], of least ``objective`` (golden-section search).
+
+    Used where the extremum is a state that costs a solve (the pull-off
+    minimum of F, a fold of h0); ``lo > hi`` is allowed. Stops when the
+    bracket is shorter than ``tol`` or after ``max_iter`` reductions.
+    """
+    golden = (np.sqrt(5) - 1) / 2
+    c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
+    fc, fd = solve(c), solve(d)
+    for _ in range(max_iter):
+        if abs(hi - lo) < tol:
+            break
+        if objective(fc) < objective(fd):
+            hi, d, fd = d, c, fc
+            c = hi - golden * (hi - lo)
+            fc = solve(c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + golden * (hi - lo)
+            fd = solve(d)
+    return fc if objective(fc) < objective(fd) else fd

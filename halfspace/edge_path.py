@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.linalg import lu_factor
 
-from halfspace.continuation import CurvePoint
+from halfspace.continuation import CurvePoint, golden_section
 from halfspace.edge_grid import EDGE_GAP, MovingGrid, transfer
 from halfspace.equilibrium import (
     CHORD_CONTRACTION,
@@ -164,26 +164,11 @@ def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: fl
     force there (the pull-off at moderate mu) would depend on the step.
     """
     sign = 1.0 if maximum else -1.0
-    golden = (np.sqrt(5) - 1) / 2
-    lo, hi = 0.0, 1.0
-    c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
 
     def solve(w: float) -> Evaluation:
         return pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
 
-    fc, fd = solve(c), solve(d)
-    for _ in range(40):
-        if hi - lo < 1e-4:
-            break
-        if sign * fc.h0 > sign * fd.h0:
-            hi, d, fd = d, c, fc
-            c = hi - golden * (hi - lo)
-            fc = solve(c)
-        else:
-            lo, c, fc = c, d, fd
-            d = lo + golden * (hi - lo)
-            fd = solve(d)
-    best = fc if sign * fc.h0 > sign * fd.h0 else fd
+    best = golden_section(solve, 0.0, 1.0, lambda ev: -sign * ev.h0, tol=1e-4)
     return CurvePoint(best, np.zeros(best.model.n), 0.0, True, 0)
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from halfspace.continuation import CurvePoint, between, trace
+from halfspace.continuation import CurvePoint, between, golden_section, trace
 from halfspace.edge_grid import contact_edge
 from halfspace.edge_path import land_pinned, trace_in_radius
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
@@ -119,8 +119,6 @@ def _refine_minimum(lander: Lander, path: list[Evaluation]) -> list[Evaluation]:
     lo, hi = path[k - 1], path[k + 1]
     if abs(hi.h0 - lo.h0) > 2.5 * max(abs(path[k].h0 - lo.h0), abs(hi.h0 - path[k].h0)):
         return path  # a jump lands next to the minimum: not a smooth interior minimum
-    golden = (np.sqrt(5) - 1) / 2
-
     bracket = (lo, path[k], hi)
 
     def solve(h0: float) -> Evaluation:
@@ -128,21 +126,7 @@ def _refine_minimum(lander: Lander, path: list[Evaluation]) -> list[Evaluation]:
         i = 0 if (h0 - path[k].h0) * (lo.h0 - path[k].h0) > 0 else 1
         return lander.at_h0(bracket[i], bracket[i + 1], h0)
 
-    a, b = lo.h0, hi.h0
-    c, d = b - golden * (b - a), a + golden * (b - a)
-    fc, fd = solve(c), solve(d)
-    for _ in range(40):
-        if abs(b - a) < 1e-6:
-            break
-        if fc.force < fd.force:
-            b, d, fd = d, c, fc
-            c = b - golden * (b - a)
-            fc = solve(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + golden * (b - a)
-            fd = solve(d)
-    best = fc if fc.force < fd.force else fd
+    best = golden_section(solve, lo.h0, hi.h0, lambda ev: ev.force, tol=1e-6)
     if best.force >= path[k].force:
         return path
     insert = k if (best.h0 - path[k].h0) * (path[-1].h0 - path[0].h0) < 0 else k + 1
