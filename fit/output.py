@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 from fit.engine import CurveFit, FitResult
 from vecontact import __version__
-from vecontact.io import jsonable, write_atomic_text
+from vecontact.io import jsonable, write_atomic, write_atomic_text
 
 __all__ = ["case_toml", "fit_dict", "plot_curve", "write_fit"]
 
@@ -100,9 +99,7 @@ def plot_curve(fit: CurveFit, path: Path, title: str) -> None:
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     axr.grid(True, alpha=0.3)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png")
-    os.replace(tmp, path)
+    write_atomic(path, lambda fh: fig.savefig(fh, dpi=110, format="png"))
 
 
 def write_fit(result: FitResult, out_dir: str | Path, *, settings: dict | None = None,

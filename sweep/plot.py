@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 from pathlib import Path
 from typing import Any
 
 from sweep.store import SweepStore
+from vecontact.io import write_atomic
 
 __all__ = ["load_rows", "plot_sweep"]
 
@@ -126,8 +126,6 @@ def plot_sweep(out_dir: str | Path) -> list[Path]:
             _panel(ax, metric, scale, ylabel, x_key, series_keys, ok, log_x)
         axes[0].legend(fontsize=7)
         fig.suptitle(f"sweep: {len(ok)} cases{note}")
-        tmp = out / f".sweep.{name}"
-        fig.savefig(tmp, dpi=120, format="png")
-        os.replace(tmp, out / name)
+        write_atomic(out / name, lambda fh, fig=fig: fig.savefig(fh, dpi=120, format="png"))
         paths.append(out / name)
     return paths

@@ -30,13 +30,12 @@ import logging
 import math
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from vecontact import __version__
 from vecontact.errors import CaseError
-from vecontact.io import summary_dict, write_atomic_text, write_outputs
+from vecontact.io import summary_dict, write_atomic, write_atomic_text, write_outputs
 
 __all__ = ["METRICS", "SweepStore", "jsonable", "table_rows"]
 
@@ -280,11 +279,4 @@ def _write_parquet(path: Path, rows: list[dict[str, Any]], columns: list[str]) -
             values = [None if v is None else _cell(v) for v in values]
         data[c] = values
     table = pa.table(data) if rows else pa.table({c: pa.array([], pa.string()) for c in columns})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".sweep.parquet.")
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, lambda fh: pq.write_table(table, fh))

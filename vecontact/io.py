@@ -15,8 +15,9 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -27,7 +28,8 @@ from vecontact.observables import summary
 from vecontact.result import TRAJECTORY_FIELDS, Jump, Profiles, Result
 
 __all__ = [
-    "check_output_path", "jsonable", "load_result", "summary_dict", "write_outputs", "write_atomic_text",
+    "check_output_path", "jsonable", "load_result", "summary_dict", "write_atomic", "write_atomic_text",
+    "write_outputs",
 ]
 
 PROFILE_UNITS = {
@@ -96,19 +98,30 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic_text(path: Path, text: str) -> None:
-    """Write a text file via a temporary file and an atomic rename."""
+def write_atomic(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Create ``path`` by ``write(binary file)`` on a temporary file and an atomic rename.
+
+    Readers see the old file or the complete new one, never a part; the
+    temporary file is removed when ``write`` fails. Every file the package
+    writes outside a staged output folder goes through here (text, PNG,
+    Parquet).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_atomic_text(path: Path, text: str) -> None:
+    """Write a text file (UTF-8) via :func:`write_atomic`."""
+    write_atomic(path, lambda fh: fh.write(text.encode()))
 
 
 def _probe_writable(folder: Path) -> str | None:
