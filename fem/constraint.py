@@ -41,7 +41,7 @@ from vecontact.errors import SolverError
 from vecontact.observables import contact_radius
 from vecontact.result import Jump, Profiles, Result
 
-__all__ = ["needs_constraint", "solve_constrained"]
+__all__ = ["solve_constrained"]
 
 #: outer Newton iterations on h0
 MAX_OUTER = 30
@@ -51,10 +51,6 @@ FOLD_DT = 1e-9
 
 class _Fold(NewtonFailure):
     """g' <= 0 at a converged state."""
-
-
-def needs_constraint(case: Case) -> bool:
-    return case.cantilever is not None or case.drive.is_load
 
 
 class _Constrained:

@@ -114,9 +114,9 @@ def _single_threaded_blas():
 
 def _solve(case, *, progress, on_step, extra_h0) -> Result:
     # issue 10 hook: a cantilever or load control wraps the step solve (fem/constraint.py)
-    from fem.constraint import needs_constraint, solve_constrained
+    from fem.constraint import solve_constrained
 
-    if needs_constraint(case):
+    if case.is_constrained:
         return solve_constrained(case, progress=progress, on_step=on_step)
     wall = time.perf_counter()
     res = resolve(case)

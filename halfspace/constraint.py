@@ -51,9 +51,9 @@ from halfspace.equilibrium import (
     FactorCache,
     NewtonFailure,
     StepProblem,
+    force_slope_along,
     lu_solve,
     newton,
-    unit_law,
 )
 from halfspace.model import Model, build_model
 from halfspace.static import DMT_FORCE
@@ -63,7 +63,7 @@ from vecontact.drive import Drive
 from vecontact.errors import CaseError, SolverError
 from vecontact.result import Jump, Result
 
-__all__ = ["ConstraintFold", "force_slope", "needs_constraint", "solve_constrained", "solve_step"]
+__all__ = ["ConstraintFold", "solve_constrained", "solve_step"]
 
 #: outer (h0) Newton iterations per step
 MAX_OUTER = 30
@@ -73,20 +73,6 @@ FOLD_DT = 1e-9
 
 class ConstraintFold(NewtonFailure):
     """The constrained state has lost stability (g' <= 0): a jump."""
-
-
-def needs_constraint(case: Case) -> bool:
-    """True when the case is not a rigid drive of h0."""
-    return case.cantilever is not None or case.drive.is_load
-
-
-def force_slope(model: Model, ev: Evaluation, du_dh0: np.ndarray) -> float:
-    """Total ``dF/dh0`` along the solution curve, given ``du/dh0`` (model units)."""
-    _, dp_all = unit_law.traction(ev.gap_all)
-    dgap = np.ones_like(ev.gap_all)
-    dgap[: model.n] -= du_dh0
-    dgap[model.n :] -= du_dh0[-1] * model.tail_decay
-    return float(model.weights_all @ (dp_all * dgap))
 
 
 @dataclass(frozen=True)
@@ -122,7 +108,7 @@ def solve_step(problem: StepProblem, u: np.ndarray, h0: float, target: Target, *
             raise NewtonFailure("unstable at fixed h0")
         J, dR_dh0 = problem.jacobian(ev)
         du_dh0 = -lu_solve(cache.factor(J), dR_dh0)
-        slope = target.k - force_slope(problem.model, ev, du_dh0)
+        slope = target.k - force_slope_along(problem.model, ev, du_dh0)
         if slope <= 0:
             raise ConstraintFold(f"g' = {slope:.3g} <= 0 at h0 = {ev.h0:.6g} z0")
         dh = -target.g(ev) / slope

@@ -29,9 +29,8 @@ from scipy.linalg import get_lapack_funcs, lu_factor
 from forces import VanDerWaals
 from halfspace.model import Model
 
-__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "force_slope", "newton",
-           "u_on",
-           "unit_law"]
+__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "force_slope", "force_slope_along",
+           "newton", "u_on", "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
 unit_law = VanDerWaals(hamaker=6.0 * math.pi, z0=1.0)
@@ -127,11 +126,14 @@ def force_slope(problem: StepProblem, ev: Evaluation,
     J, dF_dh0 = problem.jacobian(ev)
     if lu is None or lu[0].shape[0] != len(ev.u):
         lu = lu_factor(J, check_finite=False)
-    du = -lu_solve(lu, dF_dh0)
-    m = problem.model
+    return force_slope_along(problem.model, ev, -lu_solve(lu, dF_dh0))
+
+
+def force_slope_along(model: Model, ev: Evaluation, du_dh0: np.ndarray) -> float:
+    """``dF/dh0`` at ``ev`` along a solution curve whose tangent is ``du/dh0`` (model units)."""
     _, dp_all = unit_law.traction(ev.gap_all)
-    dgap = np.concatenate((1.0 - du, 1.0 - du[-1] * m.tail_decay))
-    return float(m.weights_all @ (dp_all * dgap))
+    dgap = np.concatenate((1.0 - du_dh0, 1.0 - du_dh0[-1] * model.tail_decay))
+    return float(model.weights_all @ (dp_all * dgap))
 
 
 def u_on(ev: Evaluation, model: Model) -> np.ndarray:

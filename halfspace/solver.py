@@ -253,9 +253,9 @@ def _solve(case: Case, progress) -> Result:
     with threadpool_limits(limits=1, user_api="blas"):
         method = case.numerics.method
         # issue 10 hook: a cantilever or load control wraps the step solve (constraint.py)
-        from halfspace.constraint import needs_constraint, solve_constrained
+        from halfspace.constraint import solve_constrained
 
-        if needs_constraint(case):
+        if case.is_constrained:
             return solve_constrained(case, started=started, progress=progress)
         if method == "cda":
             from halfspace.cda import solve_cda

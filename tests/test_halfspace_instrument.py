@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from halfspace import solve
-from halfspace.constraint import force_slope
+from halfspace.equilibrium import force_slope_along
 from vecontact.case import load_case
 from vecontact.errors import CaseError
 from vecontact.observables import pull_off_force, summary
@@ -51,7 +51,7 @@ def test_force_slope_is_the_total_derivative():
     J, dR = problem.jacobian(ev)
     from scipy.linalg import lu_factor
 
-    slope = force_slope(model, ev, -lu_solve(lu_factor(J), dR))
+    slope = force_slope_along(model, ev, -lu_solve(lu_factor(J), dR))
     h = 1e-4
     fp = newton(problem, ev.u, 6.0 + h, tol=1e-12, max_iter=60)[0].force
     fm = newton(problem, ev.u, 6.0 - h, tol=1e-12, max_iter=60)[0].force

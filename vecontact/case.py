@@ -575,6 +575,11 @@ class Case:
     def work_of_adhesion(self) -> float:
         return self.forces.work_of_adhesion
 
+    @property
+    def is_constrained(self) -> bool:
+        """True when h0 is not the drive itself: a cantilever spring or load control."""
+        return self.cantilever is not None or self.drive.is_load
+
     # -- (de)serialization --------------------------------------------------
     @classmethod
     def from_dict(cls, d: dict) -> Case:
