@@ -65,10 +65,8 @@ def pull_off_force(result: Result) -> float | None:
 
     ``None`` when the drive has no retract branch.
     """
-    mask = result.on_branch(RETRACT)
-    if not mask.any():
-        return None
-    return float(max(0.0, -result.force[mask].min()))
+    i = pull_off_index(result)
+    return None if i is None else float(max(0.0, -result.force[i]))
 
 
 def pull_off_index(result: Result) -> int | None:
