@@ -16,12 +16,14 @@ import logging
 import math
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from fem.model import build_model
 from fem.newton import NewtonFailure
 from fem.settings import resolve
+from fem.step_control import StepLadder, base_steps
 from fem.stepping import State, StepSystem
 from vecontact.case import Case
 from vecontact.errors import SolverError
@@ -31,8 +33,6 @@ from vecontact.result import Profiles, Result
 __all__ = ["solve", "landmarks"]
 
 log = logging.getLogger(__name__)
-MAX_LEVEL = 40
-JUMP_LEVEL = 12
 
 
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
@@ -52,13 +52,40 @@ def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
     return t[(t >= tk[0]) & (t <= tk[-1])]
 
 
+class _Row(NamedTuple):
+    """One accepted state of the trajectory (SI) and its Newton info."""
+
+    t: float  #: s
+    h0: float  #: m
+    force: float  #: N, > 0 repulsive
+    u0: float  #: m, central deformation
+    h_center: float  #: m, central gap
+    contact_radius: float  #: m
+    iterations: int
+    shifted: int  #: iterations on an indefinite Hessian
+    dt: float  #: s, the step that led here
+    residual: float  #: N, final max |gradient|
+    active: int  #: size of the nonlinear block
+    passes: int  #: far-field passes of the contact-local block
+    far_error: float  #: m, its last far-field change
+    contraction: float  #: its measured contraction
+
+
+class _ProfileRow(NamedTuple):
+    """A saved surface profile (SI): the gap, deformation and pressure per node."""
+
+    t: float
+    h0: float
+    gap: np.ndarray
+    deformation: np.ndarray
+    pressure: np.ndarray
+
+
 class _Recorder:
-    def __init__(self, case, model, system, z0):
-        self.case, self.model, self.system, self.z0 = case, model, system, z0
-        self.rows, self.prof = [], []
-        tk, hk = case.drive.knots()
-        spacing = case.numerics.profile_spacing
-        self.profile_levels = spacing
+    def __init__(self, model, system, z0):
+        self.model, self.system, self.z0 = model, system, z0
+        self.rows: list[_Row] = []
+        self.prof: list[_ProfileRow] = []
 
     def nodal(self, state: State):
         m = self.model
@@ -66,19 +93,24 @@ class _Recorder:
         gap = state.h0 + m.mirror * (m.surface_sag + s)
         return s, gap
 
+    def column(self, name: str) -> np.ndarray:
+        """One field of every row, as an array."""
+        return np.array([getattr(row, name) for row in self.rows])
+
     def record(self, state: State, info, dt, profile: bool):
         m = self.model
         s, gap = self.nodal(state)
         force = m.traction.total_force(s, state.h0)
         a = contact_radius(m.surface_r, gap, self.z0)[0]
-        self.rows.append((state.t, state.h0, force, -m.mirror * s[0], gap[0], a,
-                          info.iterations if info else 0, info.shifted if info else 0, dt,
-                          info.residual if info else 0.0, info.active if info else 0,
-                          info.passes if info else 0, info.far_error if info else 0.0,
-                          info.contraction if info else 0.0))
+        newton = {"iterations": 0, "shifted": 0, "residual": 0.0, "active": 0, "passes": 0,
+                  "far_error": 0.0, "contraction": 0.0}
+        if info:
+            newton = {key: getattr(info, key) for key in newton}
+        self.rows.append(_Row(t=state.t, h0=state.h0, force=force, u0=-m.mirror * s[0],
+                              h_center=gap[0], contact_radius=a, dt=dt, **newton))
         if profile:
             p, _ = m.traction.forces.traction(gap)
-            self.prof.append((state.t, state.h0, gap, -m.mirror * s, p))
+            self.prof.append(_ProfileRow(state.t, state.h0, gap, -m.mirror * s, p))
 
 
 def solve(case: Case, *, progress: Callable[[float], None] | None = None,
@@ -125,93 +157,91 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
                         max_iterations=fem.max_iterations, local_gap=fem.local_gap,
                         far_tol=fem.far_tol * z0)
-    drive = case.drive
+    drive, spacing = case.drive, case.numerics.profile_spacing
     marks = landmarks(case, extra_h0)
-    T = marks[-1] - marks[0]
-    rec = _Recorder(case, model, system, z0)
-    spacing = case.numerics.profile_spacing
-
-    def is_profile(h0):
-        return abs(h0 / spacing - round(h0 / spacing)) < 1e-6
-
-    try:
-        state, info = system.relaxed(system.zero_state(float(marks[0]), float(drive.h0(marks[0]))),
-                                     float(drive.h0(marks[0])))
-    except NewtonFailure as exc:
-        raise SolverError(f"fem: initial relaxed equilibrium failed: {exc}", t=float(marks[0]),
-                          h0=float(drive.h0(marks[0]))) from None
-    rec.record(state, info, 0.0, is_profile(state.h0))
+    rec = _Recorder(model, system, z0)
+    state, info = _relaxed_start(system, float(marks[0]), float(drive.h0(marks[0])))
+    rec.record(state, info, 0.0, _on_level(state.h0, spacing))
     if on_step:
         on_step(system, state, 0)
-    n_rejected = 0
-    prony_rates = system.law.prony.rates
-    tau_min = 1.0 / prony_rates.max() if len(prony_rates) else math.inf
+    ladder = StepLadder(fem.gap_tol)
+    tau_min = _shortest_relaxation_time(system)
     for ta, tb in zip(marks[:-1], marks[1:], strict=True):
-        dh = abs(float(drive.h0(tb) - drive.h0(ta)))
-        n_base = max(1, math.ceil(dh / fem.max_drive_step - 1e-9))
-        if dh == 0.0 and not drive.is_static:
-            n_base = max(1, math.ceil((tb - ta) / (2.0 * tau_min))) if math.isfinite(tau_min) else 1
-        dt0 = (tb - ta) / n_base
-        level, pos = 0, 0  # pos counts steps of size dt0 / 2^level
-        while True:
-            total = n_base * 2**level
-            if pos >= total:
-                break
-            t_new = tb if pos + 1 == total else ta + (pos + 1) * dt0 / 2**level
+        ladder.begin(ta, tb, base_steps(drive, ta, tb, fem.max_drive_step, tau_min))
+        while not ladder.done:
+            t_new = ladder.next_time()
             h0_new = float(drive.h0(t_new))
-            try:
-                if drive.is_static:
-                    new, info = system.relaxed(state, h0_new, t=t_new)
-                else:
-                    new, info = system.advance(state, t_new, h0_new)
-                _, g_old = rec.nodal(state)
-                _, g_new = rec.nodal(new)
-                change = np.max(np.abs(g_new - g_old) / np.maximum(np.minimum(g_new, g_old), z0))
-                # a converged state that still moved far is a jump once the step is
-                # small: the globalized Newton has passed a fold of the instantaneous
-                # response (indefinite Hessian on the way) and landed on the next
-                # stable branch, so take it; locating the jump to 2^-12 of a base step
-                # (0.03 pm of h0 at the default step) instead of 2^-20 changed a loop
-                # area by 1e-6 relative
-                ok = (change <= fem.gap_tol or level >= MAX_LEVEL
-                      or (level >= JUMP_LEVEL and info.shifted > 0))
-            except NewtonFailure as exc:
-                ok, change = False, math.inf
-                log.debug("step to t=%g rejected: %s", t_new, exc)
-            if not ok:
-                n_rejected += 1
-                if level >= MAX_LEVEL:
-                    raise SolverError(
-                        "fem: Newton did not converge even for the smallest step",
-                        t=t_new, h0=h0_new)
-                level, pos = level + 1, 2 * pos
+            new, info, change = _try_step(system, rec, state, t_new, h0_new, drive.is_static)
+            if new is None or not ladder.acceptable(change, info.shifted):
+                if not ladder.reject():
+                    raise SolverError("fem: Newton did not converge even for the smallest step",
+                                      t=t_new, h0=h0_new)
                 continue
             state = new
-            pos += 1
-            rec.record(state, info, t_new - rec.rows[-1][0], pos == total and is_profile(h0_new))
+            ladder.accept(change)
+            rec.record(state, info, t_new - rec.rows[-1].t,
+                       ladder.done and _on_level(h0_new, spacing))
             if on_step:
                 on_step(system, state, len(rec.rows) - 1)
             if progress:
-                progress((t_new - marks[0]) / T)
-            # grow the step while the (roughly proportional) change allows: several
-            # levels at once, so the tiny steps of a resolved jump end quickly
-            while change < fem.gap_tol / 3 and level > 0 and pos % 2 == 0:
-                level, pos, change = level - 1, pos // 2, 2.0 * change
-    return _result(case, res, model, system, rec, n_rejected, time.perf_counter() - wall)
+                progress((t_new - marks[0]) / (marks[-1] - marks[0]))
+    return _result(case, res, model, system, rec, ladder.n_rejected, time.perf_counter() - wall)
+
+
+def _on_level(h0: float, spacing: float) -> bool:
+    """Whether h0 (m) sits on a profile level (a multiple of ``spacing``)."""
+    return abs(h0 / spacing - round(h0 / spacing)) < 1e-6
+
+
+def _shortest_relaxation_time(system) -> float:
+    """Shortest Prony relaxation time of the law (s); inf for an elastic body."""
+    rates = system.law.prony.rates
+    return 1.0 / rates.max() if len(rates) else math.inf
+
+
+def _relaxed_start(system, t: float, h0: float):
+    """The fully relaxed (E_inf) equilibrium at the first h0 (m), at time t (s)."""
+    try:
+        return system.relaxed(system.zero_state(t, h0), h0)
+    except NewtonFailure as exc:
+        raise SolverError(f"fem: initial relaxed equilibrium failed: {exc}", t=t,
+                          h0=h0) from None
+
+
+def _try_step(system, rec, state, t_new: float, h0_new: float, static: bool):
+    """One step to ``(t_new, h0_new)``: ``(state, info, change)``.
+
+    ``change`` is the largest change of a surface gap relative to itself
+    (gaps below z0 count as z0). ``(None, None, inf)`` when Newton fails.
+    """
+    try:
+        if static:
+            new, info = system.relaxed(state, h0_new, t=t_new)
+        else:
+            new, info = system.advance(state, t_new, h0_new)
+    except NewtonFailure as exc:
+        log.debug("step to t=%g rejected: %s", t_new, exc)
+        return None, None, math.inf
+    _, g_old = rec.nodal(state)
+    _, g_new = rec.nodal(new)
+    change = np.max(np.abs(g_new - g_old) / np.maximum(np.minimum(g_new, g_old), rec.z0))
+    return new, info, change
 
 
 def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
-    rows = np.array(rec.rows)
-    t, h0, force, u0, hc, a = (rows[:, i] for i in range(6))
-    iters = rows[:, 6].astype(int)
+    t, h0, force, u0, hc, a = (rec.column(name) for name in
+                               ("t", "h0", "force", "u0", "h_center", "contact_radius"))
+    iters = rec.column("iterations")
+    block = rec.column("active")
     profiles = None
     if rec.prof:
+        prof_t = np.array([p.t for p in rec.prof])
         profiles = Profiles(
-            r=model.surface_r, t=np.array([p[0] for p in rec.prof]),
-            h0=np.array([p[1] for p in rec.prof]),
-            branch=case.drive.branches(np.array([p[0] for p in rec.prof])),
-            gap=np.array([p[2] for p in rec.prof]), deformation=np.array([p[3] for p in rec.prof]),
-            pressure=np.array([p[4] for p in rec.prof]))
+            r=model.surface_r, t=prof_t, h0=np.array([p.h0 for p in rec.prof]),
+            branch=case.drive.branches(prof_t),
+            gap=np.array([p.gap for p in rec.prof]),
+            deformation=np.array([p.deformation for p in rec.prof]),
+            pressure=np.array([p.pressure for p in rec.prof]))
     q = _mesh_quality(model)
     settings = dict(res.to_dict(), method=case.fem.method, relaxation=case.fem.relaxation,
                     counterface=case.fem.counterface, holder=case.fem.holder,
@@ -222,20 +252,20 @@ def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
         "n_rejected": int(n_rejected),
         "n_factorizations": int(system.n_factorizations),
         "factor_seconds": float(system.factor_seconds),
-        "max_residual": float(rows[:, 9].max()),
-        "n_shifted": int(rows[:, 7].sum()),
+        "max_residual": float(rec.column("residual").max()),
+        "n_shifted": int(rec.column("shifted").sum()),
         "mesh_seconds": float(model.seconds["mesh"]),
         "assembly_seconds": float(model.seconds["assembly"]),
         "newton_iterations": iters,
-        "dt_s": rows[:, 8],
+        "dt_s": rec.column("dt"),
         # size of the nonlinear block per step (the whole surface for "condensed")
-        "block_size": rows[:, 10].astype(int),
-        "max_block_size": int(rows[:, 10].max()),
+        "block_size": block,
+        "max_block_size": int(block.max()),
         # contact-local block: far-field passes, the last far-field change (m) that
         # bounds its lag error, and the largest measured contraction
-        "far_passes": int(rows[:, 11].sum()),
-        "max_far_error_m": float(rows[:, 12].max()),
-        "max_far_contraction": float(rows[:, 13].max()),
+        "far_passes": int(rec.column("passes").sum()),
+        "max_far_error_m": float(rec.column("far_error").max()),
+        "max_far_contraction": float(rec.column("contraction").max()),
     }
     return Result(case=case, solver="fem", method=case.fem.method, t=t, h0=h0, force=force, u0=u0,
                   h_center=hc, contact_radius=a, branch=case.drive.branches(t), profiles=profiles,
