@@ -199,7 +199,7 @@ def _solve_viscoelastic(case: Case, grid, started: float, progress) -> Result:
         i = min(max(int(np.searchsorted(tk_model, t, side="right")) - 1, 0), len(slopes) - 1)
         return float(slopes[i])
 
-    records = stepper.run(h0_of_t, rate_of_t, breaks, tk[1:-1] / T, hk[0] / z0,
+    records, stats = stepper.run(h0_of_t, rate_of_t, breaks, tk[1:-1] / T, hk[0] / z0,
                           progress=progress, to_si_time=T, to_si_length=z0)
     t = np.array([r.t for r in records]) * T
     states = [r.ev for r in records]
@@ -210,7 +210,7 @@ def _solve_viscoelastic(case: Case, grid, started: float, progress) -> Result:
         "iterations": np.array([r.iterations for r in records]),
         "residual": np.array([r.residual for r in records]),
         "dt_s": np.array([r.dt for r in records]) * T,
-        **stepper.stats,
+        **stats.as_dict(),
         **grid.stats(),
         "max_residual": float(max(r.residual for r in records)),
     }

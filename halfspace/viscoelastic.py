@@ -28,9 +28,8 @@ at which profiles are saved.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,6 +37,7 @@ from halfspace.continuation import land, trace
 from halfspace.edge_grid import DRIFT, FixedGrid, aligned, contact_edge, transfer
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
+from halfspace.step_control import StepControl, StepStats
 from vecontact.errors import SolverError
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
@@ -112,15 +112,11 @@ class ViscoelasticStepper:
     newton_tol: float
     max_iter: int
     fixed_dh0: float | None = None
-    stats: dict = field(default_factory=lambda: {
-        "n_rejected": 0, "n_newton": 0, "n_continuation_jumps": 0, "n_failed_newton": 0})
-
     grid: object = None  # FixedGrid | MovingGrid; None = the fixed grid of ``model``
 
     def __post_init__(self) -> None:
         if self.grid is None:
             self.grid = FixedGrid(self.model)
-        self.stats["n_grid_moves"] = 0
 
     @property
     def c_inf(self) -> float:
@@ -240,12 +236,75 @@ class ViscoelasticStepper:
                        tol=self.newton_tol, grid=moving)
         ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
                         max_iter=self.max_iter)
-        self.stats["n_continuation_jumps"] += 1
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
             state = self.moved(state, ev.model)
             problem, coeffs, ev, info = self.solve_step(state, dt, h0_next, ev.u)
         return problem, coeffs, ev, info
+
+    def _prediction(self, past: list[tuple], state: _State, model, t_new: float,
+                    h0_new: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Newton guess and linear extrapolation (see :func:`_predict`) at ``t_new``.
+
+        In the frame of the moving grid that follows the edge
+        (:func:`halfspace.edge_grid.aligned`); the current deformation
+        instead when the extrapolation would close the gap.
+        """
+        recent = past + [(state.t, state.ev)]
+        width = self._band_width(model)
+        guess, linear = _predict([(t, aligned(e, model, width)) for t, e in recent], t_new)
+        if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
+            guess = state.ev.u  # extrapolation would close the gap: start from here
+        return guess, linear
+
+    def _edge_left_band(self, ev: Evaluation, model) -> float | None:
+        """The contact radius of ``ev`` when it left the band centre of the
+        edge grid ``model`` (the step is then redone on a grid at it), else None."""
+        if self.grid.kind != "edge":
+            return None
+        a_new = contact_edge(ev)
+        fine = self.grid.spec.fine * model.kernel_scale
+        if a_new > 0 and abs(max(a_new, self.grid.min_scale) - model.band_centre) > DRIFT * fine:
+            return a_new
+        return None
+
+    def _error_tolerance(self, ev: Evaluation) -> float:
+        """Target of the step error: ``step_tol`` relative to the deformation
+        while it is below z0 (precontact bulges), at least 1 % of it."""
+        return self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
+
+    @staticmethod
+    def _step_error(ev: Evaluation, linear: np.ndarray | None) -> float:
+        """Distance of the solution from the linear extrapolation (0 without one)."""
+        return float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
+
+    def _solve_or_jump(self, state: _State, dt: float, h0_new: float, guess: np.ndarray,
+                       cache: FactorCache, control: StepControl, rate: float, stats: StepStats,
+                       si: tuple[float, float]):
+        """The implicit step, or the jump across a fold when it has no solution.
+
+        Returns ``(problem, coeffs, ev, info, jumped)``, or None after a failed
+        solve that shrank the step (retry). ``si`` = (time, length) units to SI
+        for the error message.
+        """
+        try:
+            return (*self.solve_step(state, dt, h0_new, guess, cache), False)
+        except NewtonFailure as exc:
+            stats.n_failed_newton += 1
+            if control.after_failure(rate):
+                stats.n_rejected += 1
+                return None
+            try:
+                step = self._jump(state, dt, h0_new)
+            except NewtonFailure as exc2:
+                raise SolverError(
+                    f"the step problem has no stable solution ({exc}); crossing by "
+                    f"continuation failed too ({exc2})",
+                    t=state.t * si[0], h0=state.ev.h0 * si[1],
+                ) from None
+            stats.n_continuation_jumps += 1
+            cache.lu = None
+            return (*step, True)
 
     def run(
         self,
@@ -258,101 +317,64 @@ class ViscoelasticStepper:
         progress: Callable[[float], None] | None = None,
         to_si_time: float = 1.0,
         to_si_length: float = 1.0,
-    ) -> list[StepRecord]:
+    ) -> tuple[list[StepRecord], StepStats]:
         """Step from the relaxed state at ``h0_start`` through all ``breaks``.
 
         ``breaks`` are increasing times that steps must land on (drive
         corners and profile instants); the last one ends the run. At the
         ``corners`` h0(t) has a kink, so the extrapolation restarts there.
-        ``rate_of_t(t)`` is dh0/dt on the segment starting at t.
+        ``rate_of_t(t)`` is dh0/dt on the segment starting at t. Returns
+        the accepted steps and the counters of this run.
         """
+        stats, cache = StepStats(), FactorCache()
         state = self.relaxed(h0_start)
         records = [StepRecord(0.0, state.ev, 0, 0.0, 0.0)]
         t_end = float(breaks[-1])
-        dh0_cap = self.fixed_dh0 or self.max_dh0
-        rate = abs(rate_of_t(0.0))
-        dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
+        control = StepControl.start(self.max_dh0, self.fixed_dh0, abs(rate_of_t(0.0)), t_end)
         past: list[tuple] = []  # (t, state) since the last corner
         edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
         misses = 0  # retries of this step because the edge left the band centre
         k_break = 0
-        cache = FactorCache()
         while state.t < t_end * (1 - 1e-14):
             while breaks[k_break] <= state.t * (1 + 1e-14):
                 k_break += 1
-            t_break = float(breaks[k_break])
             rate = abs(rate_of_t(state.t))
-            if self.fixed_dh0 is not None and rate > 0:
-                dt = self.fixed_dh0 / rate
-            elif rate > 0:
-                dt = min(dt, dh0_cap / rate)
-            if t_break - state.t < 1.2 * dt:
-                dt = t_break - state.t  # land on the break, no sliver before it
+            dt = control.propose(rate, state.t, float(breaks[k_break]))
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
             model = self._grid_for_step(state, edges, t_new)
             if model is not state.ev.model:
                 state = self.moved(state, model)
-                self.stats["n_grid_moves"] += 1
-            # predictor and step error in the frame of the moving grid that
-            # follows the edge (halfspace.edge_grid.aligned)
-            recent = past + [(state.t, state.ev)]
-            width = self._band_width(model)
-            guess, linear = _predict([(t, aligned(e, model, width)) for t, e in recent], t_new)
-            if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
-                guess = state.ev.u  # extrapolation would close the gap: start from here
-            jumped = False
-            try:
-                problem, coeffs, ev, info = self.solve_step(state, dt, h0_new, guess, cache)
-            except NewtonFailure as exc:
-                self.stats["n_failed_newton"] += 1
-                if dt * rate > 1e-6 and self.fixed_dh0 is None:
-                    dt *= 0.25
-                    self.stats["n_rejected"] += 1
-                    continue
-                try:
-                    problem, coeffs, ev, info = self._jump(state, dt, h0_new)
-                    jumped = True
-                    cache.lu = None
-                except NewtonFailure as exc2:
-                    raise SolverError(
-                        f"the step problem has no stable solution ({exc}); crossing by "
-                        f"continuation failed too ({exc2})",
-                        t=state.t * to_si_time, h0=state.ev.h0 * to_si_length,
-                    ) from None
-            if self.grid.kind == "edge" and not jumped and misses < 3:
-                a_new = contact_edge(ev)
-                fine = self.grid.spec.fine * model.kernel_scale
-                if a_new > 0 and abs(max(a_new, self.grid.min_scale) - model.band_centre) > (
-                        DRIFT * fine):
-                    # the edge left the band centre: redo the step on a grid at it
-                    self.stats["n_rejected"] += 1
-                    misses += 1
-                    edges = [(state.t, contact_edge(state.ev)), (t_new, a_new)]
-                    continue
+                stats.n_grid_moves += 1
+            guess, linear = self._prediction(past, state, model, t_new, h0_new)
+            step = self._solve_or_jump(state, dt, h0_new, guess, cache, control, rate, stats,
+                                       (to_si_time, to_si_length))
+            if step is None:
+                continue
+            problem, coeffs, ev, info, jumped = step
+            a_new = None if jumped or misses >= 3 else self._edge_left_band(ev, model)
+            if a_new is not None:  # redo the step on a grid at the new edge
+                stats.n_rejected += 1
+                misses += 1
+                edges = [(state.t, contact_edge(state.ev)), (t_new, a_new)]
+                continue
             misses = 0
-            self.stats["n_newton"] += info["iterations"]
-            # relative to the deformation while it is below z0 (precontact bulges)
-            tol = self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
+            stats.n_newton += info["iterations"]
+            tol = self._error_tolerance(ev)
             if jumped or ev.model is not model:
                 linear = None  # a jump restarts the extrapolation (and may change grid)
-            err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
-            adaptive = self.fixed_dh0 is None
-            if adaptive and linear is not None and not jumped and err > 4 * tol:
-                self.stats["n_rejected"] += 1
-                dt *= max(0.2, 0.9 * math.sqrt(tol / err))
+            err = self._step_error(ev, linear)
+            if linear is not None and control.too_large(err, tol):
+                stats.n_rejected += 1
+                control.reject(err, tol)
                 continue
-            new_state = self._advance(state, coeffs, ev, t_new)
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
-            at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
-            restart = at_corner or jumped
+            restart = jumped or bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             past = [] if restart else (past + [(state.t, state.ev)])[-2:]
             edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
-            state = new_state
+            state = self._advance(state, coeffs, ev, t_new)
             if progress is not None:
                 progress(state.t / t_end)
-            if adaptive:
-                grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
-                dt = dt * (0.5 if restart else grow)
-        self.stats["n_factorizations"] = cache.n_factorizations
-        return records
+            control.accept(err, tol, restart)
+        stats.n_factorizations = cache.n_factorizations
+        return records, stats

@@ -1,0 +1,111 @@
+"""Step-size control of the viscoelastic stepping, and its per-run counters.
+
+Model units (:mod:`halfspace.model`): time in the shortest creep time,
+h0 in z0. The local error ``err`` of a step is the distance between the
+Newton solution and the linear extrapolation of the two previous steps
+(:mod:`halfspace.viscoelastic`); ``tol`` is its target. A step with
+``err > 4 tol`` is redone smaller; an accepted one sets the next step by
+the usual ``0.9 sqrt(tol / err)`` rule of a first-order error estimate
+(the estimate is ``O(dt^2)``), within [0.3, 2] (and 0.5 after a restart
+of the extrapolation: a corner or a jump).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+__all__ = ["StepControl", "StepStats"]
+
+#: a step is rejected when its error exceeds this many tolerances
+REJECT_FACTOR = 4.0
+#: first drive step (z0) when no fixed step is set
+FIRST_DH0 = 0.02
+#: after a failed Newton solve the step shrinks by this factor while it
+#: moves h0 by more than MIN_FAILED_DH0 (z0); below that it is a jump
+FAILURE_SHRINK = 0.25
+MIN_FAILED_DH0 = 1e-6
+
+
+@dataclass
+class StepStats:
+    """Counters of one stepping run (returned with its records)."""
+
+    n_rejected: int = 0  #: steps redone (failed, too large an error, edge off the band)
+    n_newton: int = 0  #: Newton iterations of the accepted steps
+    n_continuation_jumps: int = 0  #: folds crossed by continuation
+    n_failed_newton: int = 0  #: step solves that failed
+    n_grid_moves: int = 0  #: states moved to another grid (edge grid)
+    n_factorizations: int = 0  #: LU factorizations of the step Jacobian
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class StepControl:
+    """The drive step ``dt`` (model time) along a piecewise-linear drive.
+
+    Parameters
+    ----------
+    max_dh0
+        Largest change of h0 per step (z0).
+    fixed_dh0
+        Fixed change of h0 per step (z0), or None for adaptive steps.
+    dt
+        The current step (model time).
+    """
+
+    max_dh0: float
+    fixed_dh0: float | None
+    dt: float
+
+    @classmethod
+    def start(cls, max_dh0: float, fixed_dh0: float | None, rate: float,
+              t_end: float) -> StepControl:
+        """The first step at the drive rate ``|dh0/dt|`` (z0 per model time)."""
+        dt = (fixed_dh0 or FIRST_DH0) / rate if rate > 0 else t_end * 1e-4
+        return cls(max_dh0, fixed_dh0, dt)
+
+    @property
+    def adaptive(self) -> bool:
+        return self.fixed_dh0 is None
+
+    def propose(self, rate: float, t: float, t_break: float) -> float:
+        """The next step from ``t`` at the drive rate ``|dh0/dt|``.
+
+        Capped to move h0 by at most ``max_dh0``; it lands on the next
+        break ``t_break`` rather than leave a sliver before it.
+        """
+        cap = self.fixed_dh0 or self.max_dh0
+        if self.fixed_dh0 is not None and rate > 0:
+            self.dt = self.fixed_dh0 / rate
+        elif rate > 0:
+            self.dt = min(self.dt, cap / rate)
+        if t_break - t < 1.2 * self.dt:
+            self.dt = t_break - t  # land on the break, no sliver before it
+        return self.dt
+
+    def after_failure(self, rate: float) -> bool:
+        """A failed step solve: shrink the step; False when too small to
+        shrink (or fixed), so that the fold is crossed by a jump instead."""
+        if self.dt * rate > MIN_FAILED_DH0 and self.adaptive:
+            self.dt *= FAILURE_SHRINK
+            return True
+        return False
+
+    def too_large(self, err: float, tol: float) -> bool:
+        """Whether an adaptive step with error ``err`` must be redone."""
+        return self.adaptive and err > REJECT_FACTOR * tol
+
+    def reject(self, err: float, tol: float) -> None:
+        """Shrink the step after an error ``err`` above the tolerance."""
+        self.dt *= max(0.2, 0.9 * math.sqrt(tol / err))
+
+    def accept(self, err: float, tol: float, restart: bool) -> None:
+        """Size the next step after an accepted one (``restart``: at a
+        corner or after a jump, where the extrapolation starts over)."""
+        if not self.adaptive:
+            return
+        grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
+        self.dt = self.dt * (0.5 if restart else grow)
