@@ -33,11 +33,11 @@ import numpy as np
 import scipy.linalg as sla
 
 from fem.model import build_model
-from fem.newton import NewtonFailure, newton_condensed
+from fem.newton import newton_condensed
 from fem.settings import resolve
 from fem.stepping import State, StepSystem, step_load, step_update
 from vecontact.case import Case
-from vecontact.errors import SolverError
+from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius
 from vecontact.result import Jump, Profiles, Result
 

@@ -49,7 +49,8 @@ from dataclasses import replace
 import numpy as np
 import scipy.linalg as sla
 
-from fem.newton import NewtonFailure, NewtonInfo, cho_solve, newton_condensed
+from fem.newton import NewtonInfo, cho_solve, newton_condensed
+from vecontact.errors import NewtonFailure
 
 __all__ = ["ContactLocal"]
 

@@ -45,7 +45,9 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dpotrs
 from scipy.sparse.linalg import splu
 
-__all__ = ["NewtonInfo", "NewtonFailure", "cho_solve", "newton_condensed", "newton_full"]
+from vecontact.errors import NewtonFailure
+
+__all__ = ["NewtonInfo", "cho_solve", "newton_condensed", "newton_full"]
 
 log = logging.getLogger(__name__)
 #: block Krylov depth of the trust-region subspace
@@ -56,10 +58,6 @@ CHORD_ONSET = 0.1
 CHORD_CONTRACTION = 0.3
 #: energy changes below this share of the energy are round-off
 ENERGY_ROUNDOFF = 1e-14
-
-
-class NewtonFailure(RuntimeError):
-    """A step problem that did not converge (the stepper retries smaller)."""
 
 
 @dataclass

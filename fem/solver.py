@@ -21,12 +21,11 @@ from typing import NamedTuple
 import numpy as np
 
 from fem.model import build_model
-from fem.newton import NewtonFailure
 from fem.settings import resolve
 from fem.step_control import StepLadder, base_steps
 from fem.stepping import State, StepSystem
 from vecontact.case import Case
-from vecontact.errors import SolverError
+from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Profiles, Result
 

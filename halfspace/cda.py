@@ -152,7 +152,7 @@ def solve_cda(case: Case, *, started: float | None = None,
     T = float(mat.taus.min()) if not mat.is_elastic else 1.0
     if case.drive.is_static or mat.is_elastic:
         k = kappa(case, mat.E_inf)
-        t, h0, h, jumps = curve.static_path(t, case.drive.h0(t) / z0, k)
+        t, h0, h, jumps = curve.cda_static_path(t, case.drive.h0(t) / z0, k)
         diagnostics = {"kappa": k}
     else:
         t, h, jumps, diagnostics = _integrate(case, t, T, progress)

@@ -25,8 +25,8 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ["cda_integral", "folds", "invert", "jump_target", "shape", "slope", "stiffness",
-           "static_path"]
+__all__ = ["cda_integral", "cda_static_path", "folds", "invert", "jump_target", "shape", "slope",
+           "stiffness"]
 
 
 def cda_integral(m: int) -> float:
@@ -95,7 +95,7 @@ def jump_target(target: float, kappa: float, into_contact: bool) -> float:
     return float(invert(np.array([target]), kappa, np.array([into_contact]), fold)[0])
 
 
-def static_path(t: np.ndarray, h0: np.ndarray, kappa: float):
+def cda_static_path(t: np.ndarray, h0: np.ndarray, kappa: float):
     """Follow the stable branches of the curve along a sampled drive.
 
     Parameters

@@ -49,7 +49,6 @@ from halfspace.continuation import trace
 from halfspace.equilibrium import (
     Evaluation,
     FactorCache,
-    NewtonFailure,
     StepProblem,
     force_slope_along,
     lu_solve,
@@ -60,7 +59,7 @@ from halfspace.static import DMT_FORCE
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
 from vecontact.drive import Drive
-from vecontact.errors import CaseError, SolverError
+from vecontact.errors import CaseError, NewtonFailure, SolverError
 from vecontact.result import Jump, Result
 
 __all__ = ["ConstraintFold", "solve_constrained", "solve_step"]

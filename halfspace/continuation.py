@@ -26,13 +26,13 @@ from scipy.linalg import lu_factor
 from halfspace.equilibrium import (
     CHORD_CONTRACTION,
     Evaluation,
-    NewtonFailure,
     StepProblem,
     lu_solve,
     max_step_fraction,
     newton,
     u_on,
 )
+from vecontact.errors import NewtonFailure
 
 __all__ = ["CurvePoint", "between", "golden_section", "land", "trace"]
 

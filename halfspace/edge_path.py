@@ -33,11 +33,11 @@ from halfspace.edge_grid import EDGE_GAP, MovingGrid, transfer
 from halfspace.equilibrium import (
     CHORD_CONTRACTION,
     Evaluation,
-    NewtonFailure,
     StepProblem,
     lu_solve,
     max_step_fraction,
 )
+from vecontact.errors import NewtonFailure
 
 #: on the unstable branch, h0 may change this many times ``dh0_max`` per point
 UNSTABLE_DH0_FACTOR = 8.0

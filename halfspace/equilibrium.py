@@ -28,16 +28,13 @@ from scipy.linalg import get_lapack_funcs, lu_factor
 
 from forces import VanDerWaals
 from halfspace.model import Model
+from vecontact.errors import NewtonFailure
 
-__all__ = ["Evaluation", "FactorCache", "NewtonFailure", "StepProblem", "force_slope", "force_slope_along",
+__all__ = ["Evaluation", "FactorCache", "StepProblem", "force_slope", "force_slope_along",
            "newton", "u_on", "unit_law"]
 
 #: the force law in the model units (p = h^-9 - h^-3): A = 6 pi, z0 = 1
 unit_law = VanDerWaals(hamaker=6.0 * math.pi, z0=1.0)
-
-
-class NewtonFailure(RuntimeError):
-    """Newton did not converge (the caller shrinks the step or jumps)."""
 
 
 class Evaluation:

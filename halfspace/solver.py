@@ -20,13 +20,13 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from halfspace.edge_grid import transfer
-from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, unit_law
+from halfspace.equilibrium import Evaluation, StepProblem, unit_law
 from halfspace.model import Model, build_grid, profile_radii
 from halfspace.static import static_path, with_levels
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
 from vecontact.drive import APPROACH, RETRACT
-from vecontact.errors import SolverError
+from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Jump, Profiles, Result
 

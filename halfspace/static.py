@@ -21,7 +21,8 @@ import numpy as np
 from halfspace.continuation import CurvePoint, between, golden_section, trace
 from halfspace.edge_grid import contact_edge
 from halfspace.edge_path import land_pinned, trace_in_radius
-from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
+from halfspace.equilibrium import Evaluation, StepProblem, newton
+from vecontact.errors import NewtonFailure
 
 __all__ = ["Lander", "StaticPath", "static_path", "with_levels"]
 

@@ -35,10 +35,10 @@ import numpy as np
 
 from halfspace.continuation import land, trace
 from halfspace.edge_grid import DRIFT, FixedGrid, aligned, contact_edge, transfer
-from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
+from halfspace.equilibrium import Evaluation, FactorCache, StepProblem, newton
 from halfspace.model import Model
 from halfspace.step_control import StepControl, StepStats
-from vecontact.errors import SolverError
+from vecontact.errors import NewtonFailure, SolverError
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
 

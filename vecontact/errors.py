@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CaseError", "SolverError"]
+__all__ = ["CaseError", "NewtonFailure", "SolverError"]
 
 
 class CaseError(ValueError):
@@ -44,3 +44,14 @@ class SolverError(RuntimeError):
             where.append(f"h0 = {h0 * 1e9:.6g} nm")
         text = message if not where else f"{message} (at {', '.join(where)})"
         super().__init__(text)
+
+
+class NewtonFailure(RuntimeError):
+    """A nonlinear step solve that did not converge, or converged to an
+    unstable state.
+
+    A signal inside a solver, from its Newton method to its stepper, which
+    shrinks the step or crosses a jump. Both solvers use this one class
+    (they share the meaning, not the method); one that cannot recover
+    raises :class:`SolverError` instead, which says where and why.
+    """
