@@ -67,12 +67,13 @@ class _Constrained:
         self.static = case.drive.is_static
         lever = case.cantilever
         self.k = 0.0 if (lever is None or self.load) else lever.spring_constant
-        self.tk, self.vk = case.drive.knots()  # s (static: m of travel) and Z (m) or P (N)
+        self.drive = case.drive.curve()  # s (static: m of travel) and Z (m) or P (N)
+        self.tk, self.vk = self.drive.t, self.drive.value
         self.n_outer = 0
 
     def control(self, t: float) -> tuple[float, float]:
         """(Z, P) at time t."""
-        v = float(np.interp(t, self.tk, self.vk))
+        v = float(self.drive.at(t))
         return (0.0, v) if self.load else (v, 0.0)
 
     # -- one constrained step -----------------------------------------------

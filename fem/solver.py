@@ -25,6 +25,7 @@ from fem.settings import resolve
 from fem.step_control import StepLadder, base_steps
 from fem.stepping import State, StepSystem
 from vecontact.case import Case
+from vecontact.drive import on_level
 from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Profiles, Result
@@ -36,19 +37,7 @@ log = logging.getLogger(__name__)
 
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
     """Corner times plus the times where h0 crosses profile (and extra) levels."""
-    tk, hk = case.drive.knots()
-    spacing = case.numerics.profile_spacing
-    out = list(tk)
-    for i in range(len(tk) - 1):
-        ha, hb = hk[i], hk[i + 1]
-        if ha == hb:
-            continue
-        lo, hi = min(ha, hb), max(ha, hb)
-        levels = np.arange(math.ceil(lo / spacing - 1e-9), math.floor(hi / spacing + 1e-9) + 1) * spacing
-        levels = np.concatenate((levels, [h for h in extra_h0 if lo <= h <= hi]))
-        out += list(tk[i] + (levels - ha) / (hb - ha) * (tk[i + 1] - tk[i]))
-    t = np.unique(np.round(np.array(out), 15))
-    return t[(t >= tk[0]) & (t <= tk[-1])]
+    return case.drive.level_times(case.numerics.profile_spacing, extra=extra_h0, corners=True)
 
 
 class _Row(NamedTuple):
@@ -160,7 +149,7 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     marks = landmarks(case, extra_h0)
     rec = _Recorder(model, system, z0)
     state, info = _relaxed_start(system, float(marks[0]), float(drive.h0(marks[0])))
-    rec.record(state, info, 0.0, _on_level(state.h0, spacing))
+    rec.record(state, info, 0.0, on_level(state.h0, spacing))
     if on_step:
         on_step(system, state, 0)
     ladder = StepLadder(fem.gap_tol)
@@ -179,17 +168,12 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
             state = new
             ladder.accept(change)
             rec.record(state, info, t_new - rec.rows[-1].t,
-                       ladder.done and _on_level(h0_new, spacing))
+                       ladder.done and on_level(h0_new, spacing))
             if on_step:
                 on_step(system, state, len(rec.rows) - 1)
             if progress:
                 progress((t_new - marks[0]) / (marks[-1] - marks[0]))
     return _result(case, res, model, system, rec, ladder.n_rejected, time.perf_counter() - wall)
-
-
-def _on_level(h0: float, spacing: float) -> bool:
-    """Whether h0 (m) sits on a profile level (a multiple of ``spacing``)."""
-    return abs(h0 / spacing - round(h0 / spacing)) < 1e-6
 
 
 def _shortest_relaxation_time(system) -> float:

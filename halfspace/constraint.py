@@ -149,14 +149,13 @@ class ConstrainedStepper:
         self.k = 0.0 if (lever is None or self.load) else lever.spring_constant * z0 / model.force_unit
         # time axis: model time units, or for a static drive travel in z0
         self.time_unit = z0 if self.static else model.time_unit
-        tk, vk = case.drive.knots()
-        self.tk = tk / self.time_unit
-        self.vk = vk / (model.force_unit if self.load else z0)
+        self.drive = case.drive.curve(self.time_unit, model.force_unit if self.load else z0)
+        self.tk, self.vk = self.drive.t, self.drive.value
         self.cache = FactorCache()
         self.stats = {"n_rejected": 0, "n_newton": 0, "n_outer": 0, "n_jumps": 0}
 
     def target(self, t: float) -> Target:
-        value = float(np.interp(t, self.tk, self.vk))
+        value = float(self.drive.at(t))
         return Target(0.0, 0.0, value) if self.load else Target(self.k, value, 0.0)
 
     def _solve(self, problem, u, h0, t):

@@ -25,7 +25,7 @@ from halfspace.model import Model, build_grid, profile_radii
 from halfspace.static import static_path, with_levels
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
-from vecontact.drive import APPROACH, RETRACT
+from vecontact.drive import APPROACH, RETRACT, levels_between, on_level
 from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Jump, Profiles, Result
@@ -35,17 +35,7 @@ __all__ = ["solve", "profile_times", "result_from_states"]
 
 def profile_times(case: Case) -> np.ndarray:
     """Times (s) at which h0 crosses a multiple of ``profile_spacing``."""
-    spacing = case.numerics.profile_spacing
-    tk, hk = case.drive.knots()
-    out = []
-    for i in range(len(tk) - 1):
-        h_a, h_b = hk[i], hk[i + 1]
-        if h_a == h_b:
-            continue
-        lo, hi = sorted((h_a, h_b))
-        levels = spacing * np.arange(np.ceil(lo / spacing - 1e-9), np.floor(hi / spacing + 1e-9) + 1)
-        out.extend(tk[i] + (levels - h_a) / (h_b - h_a) * (tk[i + 1] - tk[i]))
-    return np.unique(np.round(np.array(out), 15))
+    return case.drive.level_times(case.numerics.profile_spacing)
 
 
 def result_from_states(
@@ -136,8 +126,7 @@ def _solve_static(case: Case, grid, started: float, progress) -> Result:
                        grid=grid if grid.kind == "edge" else None, progress=progress)
     # exact states at the profile levels of h0 (the traced points fall between them)
     spacing = num.profile_spacing / z0
-    levels = spacing * np.arange(np.ceil(case.drive.turn / z0 / spacing),
-                                 np.floor(case.drive.start / z0 / spacing) + 1)
+    levels = levels_between(case.drive.turn / z0, case.drive.start / z0, spacing, slack=0.0)
     approach = with_levels(path.lander, path.approach, levels)
     retract = with_levels(path.lander, path.retract, levels)
     states = approach + retract[1:]
@@ -152,11 +141,10 @@ def _solve_static(case: Case, grid, started: float, progress) -> Result:
             force_before=before.force * model.force_unit, force_after=after.force * model.force_unit,
             h_center_before=before.gap[0] * z0, h_center_after=after.gap[0] * z0,
         ))
-    on_level = np.abs(h0 / spacing - np.round(h0 / spacing)) < 1e-6
     if progress:
         progress(1.0)
     return result_from_states(
-        model, "static", t, states, branch, profile_mask=on_level, jumps=tuple(jumps),
+        model, "static", t, states, branch, profile_mask=on_level(h0, spacing), jumps=tuple(jumps),
         diagnostics={"n_continuation_points": path.n_points, "n_newton": path.iterations,
                      **grid.stats()},
         settings={"modulus_Pa": case.material.E_inf, **grid_settings(grid)},
@@ -189,17 +177,12 @@ def _solve_viscoelastic(case: Case, grid, started: float, progress) -> Result:
     breaks = np.union1d(tk[1:], profiles[~near]) / T
     breaks = breaks[breaks > 0]
 
-    tk_model, hk_model = tk / T, hk / z0
-    slopes = np.diff(hk_model) / np.diff(tk_model)
+    curve = drive.curve(T, z0)  # h0(t) in model units
 
     def h0_of_t(t: float) -> float:
-        return float(np.interp(t, tk_model, hk_model))
+        return float(curve.at(t))
 
-    def rate_of_t(t: float) -> float:  # dh0/dt on the segment starting at t
-        i = min(max(int(np.searchsorted(tk_model, t, side="right")) - 1, 0), len(slopes) - 1)
-        return float(slopes[i])
-
-    records, stats = stepper.run(h0_of_t, rate_of_t, breaks, tk[1:-1] / T, hk[0] / z0,
+    records, stats = stepper.run(h0_of_t, curve.rate, breaks, tk[1:-1] / T, hk[0] / z0,
                           progress=progress, to_si_time=T, to_si_length=z0)
     t = np.array([r.t for r in records]) * T
     states = [r.ev for r in records]

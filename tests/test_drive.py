@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vecontact.drive import APPROACH, RETRACT, Drive
+from vecontact.drive import APPROACH, RETRACT, Drive, levels_between, on_level
 from vecontact.errors import CaseError
 
 NM = 1e-9
@@ -174,3 +174,35 @@ def test_to_dict_round_trip(drive):
 def test_start_and_turn_are_stored_as_floats():
     d = Drive(kind="triangle", start=10, turn=-10, speed=1)
     assert type(d.start) is float and type(d.turn) is float and type(d.speed) is float
+
+
+def test_level_times_are_where_h0_is_a_multiple_of_the_spacing():
+    # a path with a hold at -4 nm: the hold crosses no level, every moving
+    # segment crosses each multiple of 1 nm in its range once
+    d = Drive(kind="path", points=((0, 8 * NM), (1, -4 * NM), (2, -4 * NM), (3, 8 * NM)))
+    t = d.level_times(1 * NM)
+    # 8 .. -4 nm on the way in and -4 .. 8 nm out, -4 nm counted on each
+    assert len(t) == 13 + 13
+    assert np.all(np.diff(t) > 0)
+    # on a level to round-off of h0 (1e-15 s rounding at 12 nm/s: 1e-23 m)
+    assert np.all(on_level(d.h0(t), 1 * NM))
+    both = d.level_times(1 * NM, extra=(0.5 * NM,), corners=True)
+    assert set(np.round(d.knots()[0], 15)) <= set(both)
+    np.testing.assert_allclose(d.h0(np.setdiff1d(both, np.concatenate((t, d.knots()[0])))),
+                               0.5 * NM, rtol=1e-12)
+
+
+def test_levels_between_includes_an_end_within_the_slack():
+    spacing = 0.1
+    np.testing.assert_allclose(levels_between(-0.3 + 1e-12, 0.2, spacing), [-0.3, -0.2, -0.1, 0,
+                                                                            0.1, 0.2], atol=1e-15)
+    assert levels_between(-0.3 + 1e-12, 0.2, spacing, slack=0.0)[0] == pytest.approx(-0.2)
+
+
+def test_curve_in_other_units_scales_h0_and_rate():
+    d = triangle(2e-6)
+    T, L = 1e-3, 0.5 * NM
+    curve = d.curve(T, L)
+    for t in (0.0, 3e-3, 10e-3, 15e-3, 20e-3):
+        assert curve.at(t / T) == pytest.approx(d.h0(t) / L, rel=1e-12, abs=1e-12)
+        assert curve.rate(t / T) == pytest.approx(d.rate(t) * T / L, rel=1e-12)

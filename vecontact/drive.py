@@ -40,7 +40,7 @@ import numpy as np
 
 from vecontact.errors import CaseError
 
-__all__ = ["Drive", "APPROACH", "RETRACT"]
+__all__ = ["APPROACH", "RETRACT", "Drive", "PiecewiseLinear", "levels_between", "on_level"]
 
 APPROACH = "approach"
 RETRACT = "retract"
@@ -57,6 +57,43 @@ def _finite(field: str, value: float) -> float:
     if not math.isfinite(value):
         raise CaseError(field, f"must be a finite number, got {value}")
     return value
+
+
+def levels_between(lo: float, hi: float, spacing: float, *, slack: float = 1e-9) -> np.ndarray:
+    """Multiples of ``spacing`` in ``[lo, hi]`` (any one length unit).
+
+    A multiple within ``slack`` spacings outside an end counts as on it
+    (``slack = 0``: exactly inside).
+    """
+    return spacing * np.arange(np.ceil(lo / spacing - slack), np.floor(hi / spacing + slack) + 1)
+
+
+def on_level(h0, spacing: float):
+    """Whether h0 sits on a multiple of ``spacing`` (to 1e-6 spacings)."""
+    return np.abs(h0 / spacing - np.round(h0 / spacing)) < 1e-6
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    """A drive through its corners ``(t_k, v_k)``, in whatever units they are given.
+
+    The solvers step in their own units (:meth:`Drive.curve`); the values
+    are those of :meth:`Drive.h0` and :meth:`Drive.rate` in SI.
+    """
+
+    t: np.ndarray
+    value: np.ndarray
+
+    def at(self, t: float | np.ndarray) -> np.ndarray:
+        """The value at time t (linear between corners, constant beyond)."""
+        return np.interp(t, self.t, self.value)
+
+    def rate(self, t: float) -> float:
+        """Slope on the segment that starts at or before t (the first or
+        last segment beyond the ends)."""
+        tk, vk = self.t, self.value
+        i = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
+        return float((vk[i + 1] - vk[i]) / (tk[i + 1] - tk[i]))
 
 
 @dataclass(frozen=True)
@@ -193,16 +230,43 @@ class Drive:
             return -(self.depth or 0.0)
         return float(self.knots()[1].min())
 
+    def curve(self, time_unit: float = 1.0, value_unit: float = 1.0) -> PiecewiseLinear:
+        """The drive with times in ``time_unit`` (s) and h0 (or the load of a
+        load drive) in ``value_unit`` (m, or N)."""
+        tk, hk = self.knots()
+        return PiecewiseLinear(tk / time_unit, hk / value_unit)
+
     def h0(self, t: float | np.ndarray) -> np.ndarray:
         """Nominal separation at time t, m."""
-        tk, hk = self.knots()
-        return np.interp(t, tk, hk)
+        return self.curve().at(t)
 
     def rate(self, t: float) -> float:
         """dh0/dt on the segment that starts at or before t, m/s."""
+        return self.curve().rate(t)
+
+    def level_times(self, spacing: float, *, extra: tuple[float, ...] = (),
+                    corners: bool = False) -> np.ndarray:
+        """Sorted times (s) at which h0 crosses a multiple of ``spacing`` (m).
+
+        Where profiles are saved. Only moving segments cross levels (a hold
+        at a level adds no instant); the times are rounded to 1e-15 s, so
+        that a level met at the end of one segment and the start of the
+        next counts once. ``extra``: more h0 levels (m) to cross.
+        ``corners``: the corner times too, and only times within the drive.
+        """
         tk, hk = self.knots()
-        i = int(np.clip(np.searchsorted(tk, t, side="right") - 1, 0, len(tk) - 2))
-        return float((hk[i + 1] - hk[i]) / (tk[i + 1] - tk[i]))
+        out = list(tk) if corners else []
+        for i in range(len(tk) - 1):
+            h_a, h_b = hk[i], hk[i + 1]
+            if h_a == h_b:
+                continue
+            lo, hi = sorted((h_a, h_b))
+            levels = levels_between(lo, hi, spacing)
+            if extra:
+                levels = np.concatenate((levels, [h for h in extra if lo <= h <= hi]))
+            out.extend(tk[i] + (levels - h_a) / (h_b - h_a) * (tk[i + 1] - tk[i]))
+        t = np.unique(np.round(np.array(out), 15))
+        return t[(t >= tk[0]) & (t <= tk[-1])] if corners else t
 
     def branches(self, t: np.ndarray) -> np.ndarray:
         """Branch label per time: ``approach`` while h0 last moved down.
