@@ -28,6 +28,7 @@ drive and the Result.
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -47,6 +48,17 @@ __all__ = ["solve_constrained"]
 MAX_OUTER = 30
 #: a step this short (share of the drive) that still fails is a fold
 FOLD_DT = 1e-9
+
+
+class _Row(NamedTuple):
+    """One accepted state of the trajectory (SI)."""
+
+    t: float  #: s (static drive: m of base travel)
+    h0: float  #: m
+    force: float  #: N, > 0 repulsive
+    u0: float  #: m, central deformation
+    h_center: float  #: m, central gap
+    contact_radius: float  #: m
 
 
 class _Fold(NewtonFailure):
@@ -275,7 +287,7 @@ class _Constrained:
                 new = State(t_new, h0, u, eps, hist)
             row = self._row(new, F)
             if jumped:
-                kind = "in" if row[4] < rows[-1][4] else "out"
+                kind = "in" if row.h_center < rows[-1].h_center else "out"
                 jumps.append(self._jump(state, new, rows[-1], row, kind))
             rows.append(row)
             states.append(new)
@@ -296,14 +308,14 @@ class _Constrained:
         s = state.u[m.surface]
         gap = state.h0 + m.mirror * (m.surface_sag + s)
         a = contact_radius(m.surface_r, gap, self.z0)[0]
-        return (state.t, state.h0, F, -m.mirror * s[0], gap[0], a)
+        return _Row(state.t, state.h0, F, -m.mirror * s[0], gap[0], a)
 
-    def _jump(self, before: State, after: State, row_b, row_a, kind: str) -> Jump:
+    def _jump(self, before: State, after: State, row_b: _Row, row_a: _Row, kind: str) -> Jump:
         lever = self.case.cantilever
-        base = None if lever is None else float(lever.base(row_b[1], row_b[2]))
-        return Jump(kind=kind, t=after.t, h0=row_b[1], h0_end=row_a[1], force_before=row_b[2],
-                    force_after=row_a[2], h_center_before=row_b[4], h_center_after=row_a[4],
-                    base=base)
+        base = None if lever is None else float(lever.base(row_b.h0, row_b.force))
+        return Jump(kind=kind, t=after.t, h0=row_b.h0, h0_end=row_a.h0, force_before=row_b.force,
+                    force_after=row_a.force, h_center_before=row_b.h_center,
+                    h_center_after=row_a.h_center, base=base)
 
 
 def solve_constrained(case: Case, *, progress=None, on_step=None) -> Result:
@@ -315,8 +327,7 @@ def solve_constrained(case: Case, *, progress=None, on_step=None) -> Result:
     wall = time.perf_counter()
     c = _Constrained(case)
     rows, states, jumps, n_rejected, broke = c.run(progress, on_step)
-    arr = np.array(rows)
-    t, h0, force, u0, hc, a = arr.T
+    t, h0, force, u0, hc, a = (np.array(column) for column in zip(*rows, strict=True))
     m = c.model
     spacing = case.numerics.profile_spacing
     level = np.floor(h0 / spacing)
