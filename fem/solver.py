@@ -6,8 +6,9 @@ values where profiles are saved and at requested VTK instants
 ladder ``dt0 / 2^k`` (so the few step sizes reuse their factorizations):
 a step is rejected and halved when Newton fails or a surface gap changes
 by more than ``gap_tol`` of itself (gaps below z0 count as z0), and the
-step is doubled again after a small change. The start is the fully
-relaxed (E_inf) equilibrium at the first h0.
+step is doubled again after a small change
+(:class:`fem.step_control.StepLadder`). The start is the fully relaxed
+(E_inf) equilibrium at the first h0.
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ Step control: the local error is estimated by the distance between the
 Newton solution and the linear extrapolation of the two previous steps,
 kept near ``step_tol * clip(max|u| / z0, 0.01, 1)`` (so that it is
 relative to the deformation while the surfaces only bulge); steps never cross drive corners or the h0 levels
-at which profiles are saved.
+at which profiles are saved. The step size is set by
+:class:`halfspace.step_control.StepControl`.
 """
 
 from __future__ import annotations
