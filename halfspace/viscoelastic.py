@@ -45,6 +45,10 @@ __all__ = ["StepRecord", "ViscoelasticStepper"]
 
 log = logging.getLogger(__name__)
 
+#: retries of one step on a grid re-centred at the new edge, before it is
+#: taken wherever the edge is
+MAX_BAND_MISSES = 3
+
 
 def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
     out = np.zeros_like(us[0])
@@ -352,8 +356,8 @@ class ViscoelasticStepper:
                                        (to_si_time, to_si_length))
             if step is None:
                 continue
-            problem, coeffs, ev, info, jumped = step
-            a_new = None if jumped or misses >= 3 else self._edge_left_band(ev, model)
+            _, coeffs, ev, info, jumped = step
+            a_new = None if jumped or misses >= MAX_BAND_MISSES else self._edge_left_band(ev, model)
             if a_new is not None:  # redo the step on a grid at the new edge
                 stats.n_rejected += 1
                 misses += 1
