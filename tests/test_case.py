@@ -598,14 +598,15 @@ def test_bad_override_values_name_the_field():
 def test_the_readme_case_example_is_the_default_case():
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Case file", 1)[1]
+    top = Path(__file__).resolve().parents[1]
+    section = (top / "README.md").read_text().split("## A case", 1)[1]
     block = section.split("```toml\n", 1)[1].split("```", 1)[0]
     assert Case.from_dict(tomllib.loads(block)) == default_case()
-    # every numerics and fem key is documented
-    for settings in (Numerics, FemSettings):
+    # every numerics and fem key is documented on its solver's page
+    for settings, page in ((Numerics, "halfspace.md"), (FemSettings, "fem.md")):
+        text = (top / "docs" / page).read_text()
         for key in (f.name for f in dataclasses.fields(settings)):
-            assert f"`{key}`" in section, key
+            assert f"`{key}`" in text, (page, key)
 
 
 @pytest.mark.parametrize("value", [[1], {"a": 1}, None, 3])

@@ -11,6 +11,7 @@ import re
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import pytest
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "python.md"
 BLOCK = re.compile(r"^```python\n(.*?)^```$", re.MULTILINE | re.DOTALL)
@@ -42,3 +43,27 @@ def test_python_page_runs_in_order(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "force.png").stat().st_size > 0
     assert (tmp_path / "run-default" / "summary.json").exists()
     assert plt.get_fignums() == figures_before  # the page draws without pyplot
+
+
+README = PAGE.parents[1] / "README.md"
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (code,) = python_blocks(README.read_text())
+    exec(compile(code, "README.md", "exec"), {"__name__": "readme"})
+    pull_off, jumps = capsys.readouterr().out.split(" ", 1)
+    # case 3 at 5 um/s: 1465.1 nN = 3.907 x JKR, within 0.1 % of a 4x refined run
+    # (docs/halfspace.md), so 1e-3 is the solver's accuracy; no jump at this speed
+    assert float(pull_off) == pytest.approx(1.4651e-6, rel=1e-3)
+    assert jumps.strip() == "[]"
+
+
+def test_every_relative_link_in_the_docs_resolves():
+    pages = [README, *sorted((PAGE.parent).glob("*.md"))]
+    for page in pages:
+        for target in LINK.findall(page.read_text()):
+            if "://" in target:
+                continue
+            assert (page.parent / target).exists(), f"{page.name}: broken link {target}"
