@@ -18,8 +18,8 @@ a 10x looser step tolerance and a 2x longer largest drive step, and
 freezes the radial grid for the whole fit (:func:`frozen_grid`: the
 automatic grid of the starting values with ``grid_coarsening`` x its
 finest spacing), so that the residual does not jump when a parameter
-moves the automatic grid, and every run is cheaper. README "Fitting
-measured curves" gives the error this introduces.
+moves the automatic grid, and every run is cheaper. docs/fit.md gives
+the error this introduces.
 """
 
 from __future__ import annotations

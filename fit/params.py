@@ -87,7 +87,7 @@ class Free:
     # Not centred on the start: with x = ln(value/start) (so |x0| = 0 and scipy's first trust
     # radius 1) the SLS round trip of tests/test_fit.py ended in a wrong minimum, with
     # x = ln(value) (first radius |x0| ~ 50, bounded by the box) it recovers the truth. The
-    # outcome depends on the optimizer's path; see README "Fitting measured curves".
+    # outcome depends on the optimizer's path; see docs/fit.md.
     def to_x(self, value: float | np.ndarray) -> np.ndarray:
         return np.log(value) if self.log else np.asarray(value) / self.scale
 

@@ -1,4 +1,4 @@
-"""Synthetic measured curves from the model itself (tests, benchmark, README).
+"""Synthetic measured curves from the model itself (tests, benchmark, docs/fit.md).
 
 :func:`synthetic_curve` runs the half-space solver at its default
 (fine) numerics on a triangle drive and samples it like an instrument:
