@@ -22,6 +22,16 @@ wide the window. Past the window, the test curve is therefore compared
 with its jump aligned on the reference's (test h0 shifted by the jump
 shift). Not after a jump in: in contact the state follows the drive, and
 a shift there would create a difference of (contact stiffness) x (shift).
+
+Small spheres often let go (or make contact) without a jump: the contact
+radius falls to zero continuously, but so steeply in h0 (the central gap
+opening 2-4x faster than the drive) that the same shift argument holds. A
+run's *transitions* (:func:`transitions`) are therefore its jumps plus, on a
+branch without a jump of that kind, each steep continuous loss (retract) or
+formation (approach) of contact: the step where the contact radius reaches
+or leaves zero, if the central gap moves faster than :data:`SNAP_SLOPE`
+times the drive within the window margin of it. Windows, the alignment past
+a separation and the shift metrics use transitions, not only jumps.
 """
 
 from __future__ import annotations
@@ -30,13 +40,83 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vecontact.drive import RETRACT
+from vecontact.drive import APPROACH, RETRACT
+from vecontact.observables import CONTACT_GAP_FACTOR
 from vecontact.result import Jump, Result
 
-__all__ = ["JUMP_WINDOW", "JumpWindow", "jump_windows"]
+__all__ = ["JUMP_WINDOW", "SNAP_SLOPE", "JumpWindow", "Transition", "jump_windows", "transitions"]
 
 #: half-width added on each side of a jump's transition, in z0
 JUMP_WINDOW = 1.0
+#: a continuous loss or formation of contact is a transition when the central
+#: gap moves faster than this many times the drive near it. A free sphere's
+#: gap follows the drive (slope 1) and a contact holds it (slope 0); a sphere
+#: recovering from a contact it left moves slightly faster than the drive
+#: (the 5 um case 3 run: up to 2.0, 1 nm past the separation, against 3.1 at it)
+SNAP_SLOPE = 2.5
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A jump, or a steep continuous loss/formation of contact (m, s).
+
+    ``h0`` .. ``h0_end``: where it starts and ends on its branch (for a
+    continuous one, the last step in contact and the first out of it, or
+    the reverse on approach). ``at``: its position for the shift metric,
+    the start of a jump or, for a continuous one, the h0 where the central
+    gap crosses the contact level 1.1 z0 (linear between the two steps).
+    """
+
+    kind: str  # "in" | "out"
+    branch: str
+    t: float
+    h0: float
+    h0_end: float
+    continuous: bool
+    at: float
+
+    @property
+    def name(self) -> str:
+        what = {"out": "separation", "in": "contact"} if self.continuous else {
+            "out": "jump-out", "in": "jump-in"}
+        return what[self.kind]
+
+
+def transitions(result: Result, *, width: float = JUMP_WINDOW) -> list[Transition]:
+    """The jumps of ``result`` plus its steep continuous separations and contacts.
+
+    A continuous one is reported on a branch where the run has no jump of
+    that kind (retract: contact lost, approach: contact made), when the
+    central gap moves faster than :data:`SNAP_SLOPE` times the drive
+    within ``width`` z0 of it.
+    """
+    out = [Transition(j.kind, _branch_of(result, j), j.t, j.h0, j.h0_end, False, j.h0)
+           for j in result.jumps]
+    have = {(tr.kind, tr.branch) for tr in out}
+    margin = width * result.case.forces.z0
+    touching = result.contact_radius > 0
+    for kind, branch in (("out", RETRACT), ("in", APPROACH)):
+        if (kind, branch) in have:
+            continue
+        idx = np.flatnonzero(result.on_branch(branch))
+        if len(idx) < 2:
+            continue
+        lost = touching[idx[:-1]] & ~touching[idx[1:]]
+        made = ~touching[idx[:-1]] & touching[idx[1:]]
+        dh0 = np.diff(result.h0[idx])
+        slope = np.divide(np.diff(result.h_center[idx]), dh0, out=np.zeros(len(dh0)),
+                          where=dh0 != 0)
+        for k in np.flatnonzero(lost if kind == "out" else made):
+            i, j = idx[k], idx[k + 1]
+            near = np.abs(result.h0[idx[:-1]] - 0.5 * (result.h0[i] + result.h0[j])) <= margin
+            if np.any(slope[near] > SNAP_SLOPE):
+                hc_i, hc_j = result.h_center[i], result.h_center[j]
+                level = CONTACT_GAP_FACTOR * result.case.forces.z0
+                frac = np.clip((level - hc_i) / (hc_j - hc_i), 0.0, 1.0) if hc_j != hc_i else 0.5
+                at = float(result.h0[i] + frac * (result.h0[j] - result.h0[i]))
+                out.append(Transition(kind, branch, float(result.t[i]), float(result.h0[i]),
+                                      float(result.h0[j]), True, at))
+    return sorted(out, key=lambda tr: tr.t)
 
 
 @dataclass(frozen=True)
@@ -52,6 +132,7 @@ class JumpWindow:
     lo: float
     hi: float
     align: float | None = None
+    name: str = ""  # "jump-out", "separation", ... (default: jump-<kind>)
 
     def contains(self, x: np.ndarray) -> np.ndarray:
         return (x >= self.lo) & (x <= self.hi)
@@ -61,9 +142,9 @@ class JumpWindow:
         return x > self.hi if self.branch == RETRACT else x < self.lo
 
     def describe(self) -> str:
-        aligned = "; jumps aligned past it" if self.align is not None else ""
-        return (f"jump-{self.kind} window ({self.branch}, h0 {self.lo * 1e9:.3g} .. "
-                f"{self.hi * 1e9:.3g} nm{aligned})")
+        aligned = "; aligned past it" if self.align is not None else ""
+        return (f"{self.name or 'jump-' + self.kind} window ({self.branch}, h0 "
+                f"{self.lo * 1e9:.3g} .. {self.hi * 1e9:.3g} nm{aligned})")
 
 
 def _branch_of(result: Result, jump: Jump) -> str:
@@ -72,7 +153,7 @@ def _branch_of(result: Result, jump: Jump) -> str:
 
 
 def jump_windows(test: Result, reference: Result, *, width: float = JUMP_WINDOW) -> list[JumpWindow]:
-    """The windows around the jumps of either run, one per branch and kind.
+    """The windows around the transitions of either run, one per branch and kind.
 
     Parameters
     ----------
@@ -82,19 +163,23 @@ def jump_windows(test: Result, reference: Result, *, width: float = JUMP_WINDOW)
         Widening on each side, in z0 of the reference case.
     """
     margin = width * reference.case.forces.z0
+    tr_test, tr_ref = transitions(test, width=width), transitions(reference, width=width)
     out = []
     for kind in ("in", "out"):
         spans: dict[str, list[float]] = {}
-        for result in (test, reference):
-            for j in result.jumps:
-                if j.kind == kind:
-                    spans.setdefault(_branch_of(result, j), []).extend((j.h0, j.h0_end))
-        first_a = next((j for j in test.jumps if j.kind == kind), None)
-        first_b = next((j for j in reference.jumps if j.kind == kind), None)
+        names: dict[str, set[str]] = {}
+        for trs in (tr_test, tr_ref):
+            for tr in trs:
+                if tr.kind == kind:
+                    spans.setdefault(tr.branch, []).extend((tr.h0, tr.h0_end))
+                    names.setdefault(tr.branch, set()).add(tr.name)
+        first_a = next((tr for tr in tr_test if tr.kind == kind), None)
+        first_b = next((tr for tr in tr_ref if tr.kind == kind), None)
         for branch, ends in spans.items():
             align = None
             if kind == "out" and first_a is not None and first_b is not None \
-                    and _branch_of(test, first_a) == _branch_of(reference, first_b) == branch:
+                    and first_a.branch == first_b.branch == branch:
                 align = first_a.h0 - first_b.h0
-            out.append(JumpWindow(branch, kind, min(ends) - margin, max(ends) + margin, align))
+            out.append(JumpWindow(branch, kind, min(ends) - margin, max(ends) + margin, align,
+                                  "/".join(sorted(names[branch]))))
     return out

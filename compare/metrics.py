@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from compare.curves import BRANCHES, branch_curve, common_axis, curve_metrics
-from compare.jump_windows import JumpWindow, jump_windows
+from compare.jump_windows import JumpWindow, jump_windows, transitions
 from compare.metric_types import Comparison, Metric, undefined
 from vecontact.observables import dissipated_energy, pull_off_force
 from vecontact.result import Result
@@ -66,25 +66,39 @@ def _relative(name: str, a: float | None, b: float | None, what: str) -> Metric:
 
 
 def _jump_metrics(test: Result, ref: Result, labels: tuple[str, str]) -> list[Metric]:
+    """``jump_in_shift``, ``jump_out_shift``: h0 shift of the first transition of each kind.
+
+    A transition is a jump or, on a branch without one, a steep continuous
+    loss or formation of contact (:func:`compare.jump_windows.transitions`):
+    both are where the curves turn near-vertical, and the note says which.
+    """
     out = []
+    tr_a, tr_b = transitions(test), transitions(ref)
     for kind in ("in", "out"):
         name = f"jump_{kind}_shift"
-        ja = [j for j in test.jumps if j.kind == kind]
-        jb = [j for j in ref.jumps if j.kind == kind]
+        ja = [tr for tr in tr_a if tr.kind == kind]
+        jb = [tr for tr in tr_b if tr.kind == kind]
         if not ja and not jb:
-            out.append(undefined(name, f"no jump {kind} in either run", "m", status="n/a"))
+            out.append(undefined(name, f"no jump {kind} (or steep continuous "
+                                       f"{'separation' if kind == 'out' else 'contact'}) in "
+                                       "either run", "m", status="n/a"))
             continue
         if not ja or not jb:
             who, other = (labels[0], labels[1]) if ja else (labels[1], labels[0])
-            at = (ja or jb)[0].h0
-            out.append(undefined(name, f"{who} jumps {kind} at h0 = {at * 1e9:.4g} nm, "
+            first = (ja or jb)[0]
+            verb = ({"out": "separates steeply", "in": "makes contact steeply"}[kind]
+                    if first.continuous else f"jumps {kind}")
+            out.append(undefined(name, f"{who} {verb} at h0 = {first.at * 1e9:.4g} nm, "
                                         f"{other} does not", "m"))
             continue
-        shift = ja[0].h0 - jb[0].h0
-        note = f"at h0 = {jb[0].h0 * 1e9:.4g} nm (reference)"
+        shift = ja[0].at - jb[0].at
+        note = f"at h0 = {jb[0].at * 1e9:.4g} nm (reference)"
+        if ja[0].continuous or jb[0].continuous:
+            note += (f"; {labels[0]}: {ja[0].name}, {labels[1]}: {jb[0].name} (a continuous one "
+                     "at the crossing of the contact gap 1.1 z0)")
         if len(ja) != len(jb):
-            note += f"; {len(ja)} vs {len(jb)} jumps {kind}, first ones matched"
-        out.append(Metric(name, shift, "m", absolute=shift, reference=jb[0].h0, note=note))
+            note += f"; {len(ja)} vs {len(jb)} transitions {kind}, first ones matched"
+        out.append(Metric(name, shift, "m", absolute=shift, reference=jb[0].at, note=note))
     return out
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from foundation_helpers import NM, synthetic_result
 
-from compare.jump_windows import JUMP_WINDOW, jump_windows
+from compare.jump_windows import JUMP_WINDOW, SNAP_SLOPE, jump_windows, transitions
 from compare.metrics import compare_results
 from compare.verdicts import FORCE_MAX_TOL, U0_TOL, case_verdicts
 from vecontact.observables import pull_off_force
@@ -126,3 +126,57 @@ def test_windows_span_both_runs_jumps_and_only_a_jump_out_is_aligned():
     # a jump that only one run makes still gets its window, without alignment
     lone = jump_windows(dataclasses.replace(test, jumps=test.jumps[:1]), ref)
     assert {w.kind: w.align for w in lone} == {"in": None, "out": None}
+
+
+#: the gap opens this many times faster than the drive while the contact lets go
+STEEP = 3.0
+
+
+def _separating(at: float, slope: float):
+    """A run that loses contact on retract without a jump, at h0 = ``at`` (m).
+
+    Everything on the retract branch is a function of the distance past the
+    point ``s = h0 - at``: in contact the central gap is 0.9 z0, then it opens
+    ``slope`` times faster than the drive over 0.3 nm, then follows the drive.
+    The force falls with it, near-vertically, from the pull-off to almost zero.
+    """
+    base = synthetic_result(profiles=False)
+    retract = base.on_branch("retract")
+    s = base.h0 - at
+    ramp = np.clip(s, 0.0, 0.3 * NM)
+    gap = 0.9 * Z0 + slope * ramp + np.clip(s - 0.3 * NM, 0.0, None)
+    force = -TENSION * (1 - 0.9 * ramp / (0.3 * NM)) * np.where(s < 0, 1 + 0.1 * s / NM, 1.0)
+    h_center = np.where(retract, gap, base.h0 + 2 * NM)
+    contact = np.where(h_center < 1.1 * Z0, 1e-8, 0.0)
+    return dataclasses.replace(base, h_center=h_center, u0=base.h0 - h_center,
+                               force=np.where(retract, force, base.force),
+                               contact_radius=contact, jumps=())
+
+
+def test_a_steep_continuous_separation_is_windowed_and_judged_by_its_shift():
+    ref = _separating(JUMP_OUT, STEEP)
+    test = _separating(JUMP_OUT + SHIFT, STEEP)
+    cmp = compare_results(test, ref, test_label="half-space", reference_label="FEM")
+    # the steep force (0.9 of the pull-off over 0.3 nm) turns the 0.03 nm shift
+    # into 9 % of the pull-off, near the 10 % tolerance...
+    raw = cmp["force_max_raw"]
+    assert raw.value == pytest.approx(0.09, rel=1e-6) and raw.value > 0.5 * FORCE_MAX_TOL
+    assert "in the separation window (retract" in raw.note
+    # ...but off the window, with the separations aligned past it, only the
+    # in-contact slope (0.1 of the pull-off per nm) times the shift is left
+    assert cmp.value("force_max") == pytest.approx(0.1 * SHIFT / NM, rel=1e-6)
+    # the shift is where the gap crosses the contact level 1.1 z0: the same
+    # point of both runs' curves, so exactly SHIFT
+    shift = cmp["jump_out_shift"]
+    assert shift.value == pytest.approx(SHIFT, rel=1e-6) and "separation" in shift.note
+
+
+def test_a_gentle_separation_is_not_a_transition():
+    """Slower than SNAP_SLOPE x the drive, a shift shows as a curve difference, as it should."""
+    ref = _separating(JUMP_OUT, 0.5 * SNAP_SLOPE)
+    test = _separating(JUMP_OUT + SHIFT, 0.5 * SNAP_SLOPE)
+    assert transitions(ref) == [] and jump_windows(test, ref) == []
+    cmp = compare_results(test, ref)
+    assert cmp["jump_out_shift"].status == "n/a"
+    # the shift times the force slope: 0.03 nm x 0.9 of the pull-off per 0.3 nm
+    assert cmp.value("force_max") == cmp.value("force_max_raw") == pytest.approx(0.09, rel=1e-6)

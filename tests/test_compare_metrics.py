@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from foundation_helpers import NM, synthetic_result
 
+from compare.jump_windows import jump_windows
 from compare.metrics import BRANCHES, common_axis, compare_results
 from vecontact.case import default_case
 from vecontact.observables import pull_off_force
@@ -44,8 +45,16 @@ def test_force_offset_on_one_branch_is_returned_exactly_relative_to_pull_off():
     assert cmp.value("force_max_retract") == pytest.approx(offset / p_ref, rel=1e-12)
     assert cmp.value("force_rms_retract") == pytest.approx(offset / p_ref, rel=1e-12)
     assert cmp.value("force_max") == pytest.approx(offset / p_ref, rel=1e-12)
-    # the h0-average over both branches weighs each by the h0 range it covers
-    span = {b: np.ptp(ref.h0[ref.on_branch(b)]) for b in BRANCHES}
+    # the h0-average over both branches weighs each by the h0 range it covers,
+    # without the window at the synthetic run's snap into contact at 2 nm (the
+    # intervals with both ends outside it)
+    (window,) = jump_windows(test, ref)
+    assert window.branch == "approach" and window.lo < 2 * NM < window.hi
+    span = {}
+    for b in BRANCHES:
+        x = np.unique(ref.h0[ref.on_branch(b)])
+        kept = ~window.contains(x) if b == window.branch else np.ones(len(x), dtype=bool)
+        span[b] = float(np.sum(np.diff(x) * (kept[:-1] & kept[1:])))
     share = span["retract"] / (span["retract"] + span["approach"])
     assert cmp.value("force_rms") == pytest.approx(offset / p_ref * np.sqrt(share), rel=1e-12)
     # a uniform upward shift lowers the pull-off force by exactly the offset
@@ -117,8 +126,14 @@ def test_jump_shift_and_a_missing_jump_is_reported_as_undefined():
     out = cmp["jump_out_shift"]
     assert out.value is None and out.status == "undefined"
     assert "fem jumps out at h0 = 4 nm, halfspace does not" in out.note
-    none = compare_results(_with(ref, jumps=()), _with(ref, jumps=()))
-    assert none["jump_in_shift"].status == "n/a"
+    # without declared jumps the synthetic snap into contact at 2 nm (the gap
+    # closes by 1.4 nm in one step) still counts, as a steep continuous contact
+    snap = compare_results(_with(ref, jumps=()), _with(ref, jumps=()))
+    assert snap.value("jump_in_shift") == 0.0 and "contact" in snap["jump_in_shift"].note
+    # a run that never touches has no transition at all
+    free = _with(ref, jumps=(), h_center=ref.h0 + 2 * NM, contact_radius=np.zeros_like(ref.h0))
+    none = compare_results(free, free)
+    assert none["jump_in_shift"].status == "n/a" and none["jump_out_shift"].status == "n/a"
 
 
 def test_missing_branch_and_missing_profiles_are_undefined_not_zero():
