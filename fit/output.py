@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fit.engine import CurveFit, FitResult
 from vecontact import __version__
-from vecontact.io import jsonable, write_atomic, write_atomic_text
+from vecontact.io import jsonable, write_atomic, write_atomic_text, write_json
 
 __all__ = ["case_toml", "fit_dict", "plot_curve", "write_fit"]
 
@@ -114,5 +114,5 @@ def write_fit(result: FitResult, out_dir: str | Path, *, settings: dict | None =
             plot_curve(cf, out / f"fit_{i}_{stem}.png",
                        f"{Path(cf.curve.file).name}: rms {cf.rms * 1e9:.3g} nN")
     write_atomic_text(out / "fitted_case.toml", case_toml(result.case.to_dict(), header))
-    write_atomic_text(out / "fit.json", json.dumps(fit_dict(result, settings), indent=2) + "\n")
+    write_json(out / "fit.json", fit_dict(result, settings))
     return out

@@ -35,7 +35,7 @@ from typing import Any
 
 from vecontact import __version__
 from vecontact.errors import CaseError
-from vecontact.io import summary_dict, write_atomic, write_atomic_text, write_outputs
+from vecontact.io import summary_dict, write_atomic, write_atomic_text, write_json, write_outputs
 
 __all__ = ["METRICS", "SweepStore", "jsonable", "table_rows"]
 
@@ -201,13 +201,13 @@ class SweepStore:
         record["case"] = jsonable(point.case.to_dict())
         record = jsonable(record)
         self.records_dir.mkdir(parents=True, exist_ok=True)
-        write_atomic_text(self.record_path(point.key), json.dumps(record, indent=1) + "\n")
+        write_json(self.record_path(point.key), record, indent=1)
         return record
 
     # -- the spec and the tables --------------------------------------------
     def write_spec(self, spec) -> Path:
         path = self.out / "sweep.json"
-        write_atomic_text(path, json.dumps(jsonable(spec.to_dict()), indent=1) + "\n")
+        write_json(path, spec.to_dict(), indent=1)
         return path
 
     def write_table(self, spec, records: dict[str, dict[str, Any]]) -> Path:

@@ -247,3 +247,19 @@ def test_atomic_text_has_the_usual_file_mode(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (os.stat(target).st_mode & 0o777) == (0o666 & ~mask)
+
+
+def test_strict_json_has_no_nan_or_infinity_tokens():
+    import json
+
+    from vecontact.io import strict_json
+
+    data = {"a": float("nan"), "b": np.float64("inf"), "c": [np.array([1.0, np.nan])], "d": -np.inf}
+    text = strict_json(data, indent=None)
+    assert text == '{"a": null, "b": null, "c": [[1.0, null]], "d": null}\n'
+    assert json.loads(strict_json(data, inf="inf"))["d"] == "-inf"
+
+    def refuse(token):
+        raise AssertionError(f"non-strict token {token}")
+
+    json.loads(text, parse_constant=refuse)

@@ -28,8 +28,8 @@ from vecontact.observables import summary
 from vecontact.result import TRAJECTORY_FIELDS, Jump, Profiles, Result
 
 __all__ = [
-    "check_output_path", "jsonable", "load_result", "summary_dict", "write_atomic", "write_atomic_text",
-    "write_outputs",
+    "check_output_path", "jsonable", "load_result", "strict_json", "summary_dict", "write_atomic",
+    "write_atomic_text", "write_json", "write_outputs",
 ]
 
 PROFILE_UNITS = {
@@ -71,6 +71,22 @@ def jsonable(x: Any, *, inf: Any = None) -> Any:
             return None
         return inf if x > 0 else f"-{inf}"
     return x
+
+
+def strict_json(data: Any, *, indent: int = 2, inf: Any = None) -> str:
+    """``data`` as strict JSON text (no NaN or Infinity tokens), newline-terminated.
+
+    The one serializer of every JSON file the package writes (summary.json,
+    fit.json, study and sweep records): :func:`jsonable` maps NaN to null and
+    +-inf to ``inf`` (default null), and ``allow_nan=False`` makes anything
+    it missed an error here rather than an unreadable file.
+    """
+    return json.dumps(jsonable(data, inf=inf), indent=indent, allow_nan=False) + "\n"
+
+
+def write_json(path: Path, data: Any, *, indent: int = 2, inf: Any = None) -> None:
+    """Write ``data`` atomically as strict JSON (:func:`strict_json`)."""
+    write_atomic_text(path, strict_json(data, indent=indent, inf=inf))
 
 
 def summary_dict(result: Result) -> dict[str, Any]:
@@ -228,7 +244,7 @@ def write_outputs(result: Result, out_dir: str | Path, *, plots: bool = True) ->
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
     try:
-        (stage / "summary.json").write_text(json.dumps(summary_dict(result), indent=2) + "\n")
+        (stage / "summary.json").write_text(strict_json(summary_dict(result)))
         _write_trajectory(result, stage / "trajectory.csv")
         if result.profiles is not None and len(result.profiles):
             _write_profiles(result.profiles, stage / "profiles.npz")

@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from pathlib import Path
 
 import numpy as np
 
 from compare.studies.common import Study
-from vecontact.io import write_atomic_text
+from vecontact.io import write_atomic_text, write_json
 from vecontact.plots import new_figure
 
 __all__ = ["plot_study", "study_csv", "write_study"]
@@ -56,7 +55,7 @@ def write_study(study: Study, out_dir: str | Path, *, plots: bool = True) -> lis
         written.append(out / f"{study.name}.csv")
     meta = {"title": study.title, "fits": study.fits, "notes": study.notes,
             "failures": study.failures, "skipped": study.skipped, "wall_time_s": study.wall_time}
-    write_atomic_text(out / f"{study.name}.json", json.dumps(meta, indent=2, default=float) + "\n")
+    write_json(out / f"{study.name}.json", meta)
     written.append(out / f"{study.name}.json")
     if plots and study.rows:
         path = out / f"{study.name}.png"
