@@ -1,16 +1,16 @@
-"""Running the solvers for `compare`: the solver table and a run cache.
+"""Running the solvers for `compare`: a run cache over the solver registry.
 
 A solver here is any callable ``solve(case, *, progress=None) -> Result``
-(the contract of :mod:`vecontact.run`). Studies take a mapping
+(the contract of :mod:`vecontact.solvers`). Studies take a mapping
 ``{"halfspace": solve, "fem": solve}`` so that tests can pass stand-ins;
-by default the real solvers are imported by name from
-:data:`vecontact.run.SOLVERS`.
+by default the real solvers are loaded by name from
+:data:`vecontact.solvers.SOLVERS`, whose entries also say which case
+sections each one ignores (so that its runs are shared).
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
 import logging
 import time
@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping
 from vecontact.case import Case
 from vecontact.errors import CaseError, SolverError
 from vecontact.result import Result
-from vecontact.run import SOLVERS
+from vecontact.solvers import SOLVERS, SolverUnavailable
 
 __all__ = ["RunCache", "SolverUnavailable", "Solve", "default_solvers", "load_solver", "solver_status"]
 
@@ -27,26 +27,17 @@ log = logging.getLogger(__name__)
 
 Solve = Callable[..., Result]
 
-#: case sections that a solver ignores (so that its runs can be shared)
-IGNORED_SECTIONS = {"halfspace": ("fem",), "fem": ("numerics",)}
-
-
-class SolverUnavailable(SolverError):
-    """A solver cannot be imported (not written yet, or broken)."""
+def ignored_sections(solver: str) -> tuple[str, ...]:
+    """Case sections that ``solver`` never reads (from its registry entry)."""
+    entry = SOLVERS.get(solver)
+    return entry.ignores if entry is not None else ()
 
 
 def load_solver(name: str) -> Solve:
     """The ``solve`` function of the named solver (raises SolverUnavailable)."""
     if name not in SOLVERS:
         raise SolverUnavailable(f"{name}: unknown solver (known: {', '.join(SOLVERS)})")
-    try:
-        module = importlib.import_module(SOLVERS[name])
-    except Exception as exc:  # a solver that fails to import is reported, not raised
-        raise SolverUnavailable(f"{name}: cannot be imported ({type(exc).__name__}: {exc})") from exc
-    solve = getattr(module, "solve", None)
-    if not callable(solve):
-        raise SolverUnavailable(f"{name}: the module {SOLVERS[name]!r} has no solve(case) yet")
-    return solve
+    return SOLVERS[name].load()
 
 
 def solver_status(name: str) -> tuple[bool, str]:
@@ -71,7 +62,7 @@ def default_solvers() -> dict[str, Solve]:
 
 def _key(solver: str, case: Case) -> str:
     d = case.to_dict()
-    for section in IGNORED_SECTIONS.get(solver, ()):
+    for section in ignored_sections(solver):
         d.pop(section, None)
     text = json.dumps(d, sort_keys=True, default=float)
     return solver + ":" + hashlib.sha256(text.encode()).hexdigest()[:20]

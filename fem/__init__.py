@@ -9,9 +9,17 @@ stiffness, strain operator), ``traction`` (gap, surface force, tangent),
 ``model`` (mesh + operators + holder), ``linear`` (bulk factorization
 with the surface Schur complement), ``newton`` (globalized Newton, fast
 and full), ``stepping`` (one step, internal variables), ``solver``
-(drive loop), ``vtk`` (ParaView time series), ``cli``.
+(drive loop), ``vtk`` (ParaView time series), ``cli``; ``settings``
+(the ``[fem]`` section, importable without scikit-fem). ``solve`` is
+imported on first use.
 """
 
-from fem.solver import solve
-
 __all__ = ["solve"]
+
+
+def __getattr__(name: str):
+    if name == "solve":
+        from fem.solver import solve
+
+        return solve
+    raise AttributeError(f"module 'fem' has no attribute {name!r}")

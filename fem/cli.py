@@ -1,4 +1,9 @@
-"""The ``vecontact fem`` subcommand (registered by :mod:`vecontact.cli`)."""
+"""The ``vecontact fem`` and ``vecontact mesh`` subcommands (registered by :mod:`vecontact.cli`).
+
+``mesh`` lives here, not in :mod:`meshes`: the mesh of a case follows
+from its ``[fem]`` settings (:func:`fem.settings.resolve`), so the FEM owns
+the mesh settings and :mod:`meshes` depends on nothing of the FEM.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +12,11 @@ import sys
 
 __all__ = ["register"]
 
+MESH_SUFFIXES = (".vtu", ".msh", ".xdmf")
+
 
 def register(subparsers) -> None:
-    from vecontact.case import FemSettings
+    from fem.settings import FemSettings
     from vecontact.cli import add_case_arguments, add_output_argument
 
     p = subparsers.add_parser("fem", help="finite-element model of a finite sphere (audit)")
@@ -22,19 +29,28 @@ def register(subparsers) -> None:
                    help="also write the steps at this nominal separation, m (repeatable)")
     p.add_argument("--vtk-3d", action="store_true", help="also write 3-D revolved surfaces")
     p.add_argument("--no-png", action="store_true", help="no contact_max_load.png / contact_pull_off.png")
-    p.add_argument("--method", choices=FemSettings.METHODS, help="step solver (fem.method)")
+    p.add_argument("--method", choices=FemSettings.METHODS + tuple(FemSettings.RENAMED_METHODS),
+                   help="step solver (fem.method; 'newton' is the deprecated name of 'full')")
     p.set_defaults(func=_run)
+
+    m = subparsers.add_parser(
+        "mesh", help="write the FEM sphere mesh of a case (.vtu/.msh/.xdmf)",
+        description="Build the graded sphere mesh of a case and write it: "
+        "--out is a folder (sphere-mesh.vtu inside) or a .vtu/.msh/.xdmf file.")
+    add_case_arguments(m, out_file_suffixes=MESH_SUFFIXES)
+    m.set_defaults(func=_mesh)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from fem.solver import solve
     from vecontact.cli import case_from_args, progress_for
     from vecontact.errors import CaseError
     from vecontact.io import write_outputs
+    from vecontact.solvers import SOLVERS
     from vecontact.table import format_summary
 
     extra = {"fem.method": args.method} if args.method else {}
-    case = case_from_args(args, extra)
+    case = case_from_args(args, extra, solver="fem")
+    solve = SOLVERS["fem"].load()  # SolverUnavailable names a missing scikit-fem
     if args.vtk_every < 0:
         raise CaseError("--vtk-every", "must be >= 0")
     series = None
@@ -61,4 +77,35 @@ def _run(args: argparse.Namespace) -> int:
         if series is not None:
             print(f"  vtk series          {pvd}")
     sys.stdout.flush()
+    return 0
+
+
+def _mesh(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from vecontact.cli import case_from_args
+    from vecontact.solvers import SOLVERS
+
+    case = case_from_args(args, solver="fem")
+    SOLVERS["fem"].load()  # SolverUnavailable names a missing scikit-fem or meshio
+    from fem.settings import resolve
+    from meshes.graded import build_sphere_mesh
+    from meshes.io import save_mesh
+    from meshes.quality import format_quality, mesh_quality
+
+    spec = resolve(case).spec
+    start = time.perf_counter()
+    m = build_sphere_mesh(spec)
+    seconds = time.perf_counter() - start
+    path = Path(args.out)  # its suffix was checked before the mesh was built (vecontact.cli)
+    if path.suffix not in MESH_SUFFIXES:
+        path = path / "sphere-mesh.vtu"  # a folder, like every other subcommand's --out
+    path = save_mesh(m, path, radius=spec.sphere_radius)
+    if not args.quiet:
+        print(f"  sphere radius            {spec.sphere_radius * 1e6:.4g} um")
+        print(f"  fine radius              {spec.fine_radius * 1e9:.4g} nm")
+        print(format_quality(mesh_quality(m)))
+        print(f"  generated in             {seconds:.2f} s")
+        print(f"  written                  {path}")
     return 0

@@ -98,7 +98,7 @@ class _Constrained:
 
         The outer iteration works on the condensed surface block (the bulk
         response to the history load, ``u_b``, is computed once per step)
-        and recovers the full field at the end; ``fem.method = "newton"``
+        and recovers the full field at the end; ``fem.method = "full"``
         solves the full problem at every outer iteration instead.
         """
         Z, P = self.control(t)
@@ -317,7 +317,7 @@ def solve_constrained(case: Case, *, progress=None, on_step=None) -> Result:
     arr = np.array(rows)
     t, h0, force, u0, hc, a = arr.T
     m = c.model
-    spacing = case.numerics.profile_spacing
+    spacing = case.fem.profile_spacing
     level = np.floor(h0 / spacing)
     pick = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
     gaps = np.array([states[i].h0 + m.mirror * (m.surface_sag + states[i].u[m.surface])

@@ -1,22 +1,119 @@
-"""Resolve and check the ``[fem]`` settings of a case against its geometry."""
+"""The ``[fem]`` section: settings of the finite-element model, checked at load.
+
+:class:`FemSettings` checks each field; :func:`validate` checks them
+against the case (the geometry, the force range, the material), so that
+``vecontact case`` and ``sweep --dry-run`` refuse what :func:`fem.solve`
+would; :func:`resolve` makes the automatic choices into the mesh spec and
+the material law at solve time. This module imports neither scikit-fem
+nor meshio (see :mod:`vecontact.solvers`): the mesh spec is built with
+them only in :func:`resolve`.
+"""
 
 from __future__ import annotations
 
 import logging
 import math
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
-from fem.material import SphereLaw, sphere_law, sphere_radius_factor
-from meshes.graded import MeshSpec
-from vecontact.case import Case
 from vecontact.errors import CaseError
+from vecontact.validate import (
+    choice,
+    deprecated,
+    integer,
+    interval,
+    number,
+    optional_positive,
+    positive,
+)
 
-__all__ = ["Resolved", "edge_zone_width", "fine_radius_estimate", "jkr_contact_radius", "resolve"]
+if TYPE_CHECKING:
+    from fem.material import SphereLaw
+    from meshes.graded import MeshSpec
+    from vecontact.case import Case
+
+__all__ = [
+    "FemSettings",
+    "Resolved",
+    "edge_zone_width",
+    "fine_radius_estimate",
+    "jkr_contact_radius",
+    "resolve",
+    "validate",
+]
 
 log = logging.getLogger(__name__)
 
 #: the pole element must resolve the force law: at most this many z0
 MAX_POLE_ELEMENT_OVER_Z0 = 4.0
+
+
+@dataclass(frozen=True)
+class FemSettings:
+    """Settings of the finite-element model (the ``[fem]`` section), SI.
+
+    ``None`` means "chosen automatically from the case". Shared with
+    ``[numerics]`` and meaning the same: ``max_drive_step`` (the largest
+    change of h0, m, in one step) and ``newton_tol`` (the convergence
+    limit of the Newton update of the surface displacement, in z0).
+    Renamed (old keys accepted with a deprecation message): ``growth``
+    is ``size_slope`` (it is a slope of the size field, not the
+    half-space grid's spacing ratio ``numerics.growth``), and ``method =
+    "newton"`` is ``"full"`` (the slow full-Newton reference, not the
+    half space's fast default). ``profile_spacing`` is the FEM's own
+    (it read ``numerics.profile_spacing`` before).
+    """
+
+    poisson: float = 0.3
+    counterface: str = "flat"  # flat (rigid) | sphere (identical sphere, mirror symmetry)
+    relaxation: str = "proportional"  # proportional | shear (bulk modulus does not relax)
+    holder: str = "equator"  # rigid frictionless plate at the equatorial plane
+    pole_element_size: float = 2e-9  #: m, element edge at the pole and over fine_radius
+    fine_radius: float | None = None  #: m, surface zone kept at pole_element_size
+    size_slope: float = 0.3  # size-field slope: element size grows by this per m of distance
+    max_element_size: float | None = None  #: m, default R_s / 20
+    refinements: int = 0  # uniform refinements of the graded mesh
+    sphere_radius: float | None = None  #: m, default from the geometry
+    method: str = "local"  # local (contact-local block) | condensed (whole surface) | full (Newton)
+    local_gap: float | None = None  #: m, nonlinear block: gap within this of the smallest (3 z0)
+    far_tol: float = 1e-7  # far-field lag of the local block converged to far_tol * z0
+    gap_tol: float = 0.05  # largest relative change of a surface gap per step
+    max_drive_step: float = 0.125e-9  #: m of h0 per step
+    newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
+    max_iterations: int = 60
+    surface_order: int = 8  # Gauss order on surface facets
+    profile_spacing: float = 2e-9  #: m of h0 between saved profiles
+
+    METHODS = ("local", "condensed", "full")
+    #: renamed keys: old -> new (vecontact.validate.settings_from_dict)
+    RENAMED = {"growth": "size_slope"}
+    #: keys of other sections read before as this one's: carried over when not given here
+    INHERITS = {"numerics.profile_spacing": "profile_spacing"}
+    #: renamed values of ``method``: old -> new
+    RENAMED_METHODS = {"newton": "full"}
+
+    def __post_init__(self) -> None:
+        if self.method in self.RENAMED_METHODS:
+            new = self.RENAMED_METHODS[self.method]
+            deprecated(f'fem.method = "{self.method}"', f'fem.method = "{new}"')
+            object.__setattr__(self, "method", new)
+        nu = number("fem.poisson", self.poisson, "a number in [0, 0.5)")
+        if not 0.0 <= nu < 0.5:
+            raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
+        choice("fem.counterface", self.counterface, ("flat", "sphere"))
+        choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
+        choice("fem.holder", self.holder, ("equator",))
+        choice("fem.method", self.method, self.METHODS)
+        for key in ("pole_element_size", "max_drive_step", "newton_tol", "far_tol",
+                    "profile_spacing"):
+            positive(f"fem.{key}", getattr(self, key))
+        for key in ("fine_radius", "max_element_size", "sphere_radius", "local_gap"):
+            optional_positive(f"fem.{key}", getattr(self, key))
+        interval("fem.size_slope", self.size_slope, 0.02, 1.0)
+        interval("fem.gap_tol", self.gap_tol, 0.0, 1.0, open_lo=True)
+        for key, lo, hi in (("refinements", 0, 3), ("max_iterations", 1, 10000),
+                            ("surface_order", 2, 20)):
+            integer(f"fem.{key}", getattr(self, key), lo, hi)
 
 
 @dataclass(frozen=True)
@@ -51,6 +148,8 @@ def _geometry_radius(case: Case) -> float:
             return finite[0]
         if not math.isclose(r1, r2, rel_tol=1e-12):
             raise CaseError("fem.counterface", "'sphere' (mirror symmetry) needs radius_1 == radius_2")
+    from fem.material import sphere_radius_factor
+
     return sphere_radius_factor(fem.counterface) * geo.radius
 
 
@@ -104,8 +203,8 @@ def fine_radius_estimate(case: Case, sphere_radius: float) -> float:
     return min(0.5 * sphere_radius, max(hertz, jkr))
 
 
-def resolve(case: Case) -> Resolved:
-    """Check the [fem] section against the case; CaseError names the field."""
+def _mesh_extent(case: Case) -> tuple[float, float, float]:
+    """Sphere radius, fine radius and largest element (m); CaseError naming the field."""
     fem = case.fem
     implied = _geometry_radius(case)
     if fem.sphere_radius is not None and not math.isclose(fem.sphere_radius, implied, rel_tol=1e-9):
@@ -130,11 +229,26 @@ def resolve(case: Case) -> Resolved:
     if largest < fem.pole_element_size or largest > implied / 4:
         raise CaseError("fem.max_element_size",
                         f"must be in [pole_element_size, R_s/4 = {implied / 4:g} m]")
-    zone = edge_zone_width(case.material.E_inf, z0, case.forces.work_of_adhesion)
+    return implied, fine, largest
+
+
+def validate(case: Case) -> None:
+    """Whole-case checks of ``[fem]`` (CaseError naming the field), at load time."""
+    _mesh_extent(case)
+
+
+def resolve(case: Case) -> Resolved:
+    """The mesh spec and material law of the case (checked by :func:`validate`)."""
+    from fem.material import sphere_law, sphere_radius_factor
+    from meshes.graded import MeshSpec
+
+    fem = case.fem
+    implied, fine, largest = _mesh_extent(case)
+    zone = edge_zone_width(case.material.E_inf, case.forces.z0, case.forces.work_of_adhesion)
     if fem.pole_element_size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
         log.warning("fem.pole_element_size %.3g m is coarser than %g x the adhesive zone "
                     "(%.3g m at E_inf): the contact edge is under-resolved", fem.pole_element_size,
                     1 / ELEMENTS_PER_EDGE_ZONE, zone)
-    spec = MeshSpec(implied, fem.pole_element_size, fine, fem.growth, largest, fem.refinements)
+    spec = MeshSpec(implied, fem.pole_element_size, fine, fem.size_slope, largest, fem.refinements)
     law = sphere_law(case.material, fem.poisson, fem.counterface, fem.relaxation)
     return Resolved(implied, sphere_radius_factor(fem.counterface), spec, law)

@@ -38,7 +38,7 @@ JUMP_LEVEL = 12
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
     """Corner times plus the times where h0 crosses profile (and extra) levels."""
     tk, hk = case.drive.knots()
-    spacing = case.numerics.profile_spacing
+    spacing = case.fem.profile_spacing
     out = list(tk)
     for i in range(len(tk) - 1):
         ha, hb = hk[i], hk[i + 1]
@@ -57,7 +57,7 @@ class _Recorder:
         self.case, self.model, self.system, self.z0 = case, model, system, z0
         self.rows, self.prof = [], []
         tk, hk = case.drive.knots()
-        spacing = case.numerics.profile_spacing
+        spacing = case.fem.profile_spacing
         self.profile_levels = spacing
 
     def nodal(self, state: State):
@@ -129,7 +129,7 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     marks = landmarks(case, extra_h0)
     T = marks[-1] - marks[0]
     rec = _Recorder(case, model, system, z0)
-    spacing = case.numerics.profile_spacing
+    spacing = case.fem.profile_spacing
 
     def is_profile(h0):
         return abs(h0 / spacing - round(h0 / spacing)) < 1e-6

@@ -5,7 +5,7 @@ modulus: one for the whole run in the proportional form, whose step
 stiffness is a scalar multiple of one matrix; one per step size in the
 shear form) and advances a state to a new (t, h0) with the
 contact-local block (``local``), the whole surface block (``condensed``)
-or the plain full Newton (``newton``). States are never mutated.
+or the plain full Newton (``full``). States are never mutated.
 
 Surface-only stepping. In the proportional form every stiffness is a
 multiple of the unit one, ``A(Y) = Y A_1``, and the internal variables
@@ -118,7 +118,7 @@ class StepSystem:
         Discretization and material.
     method
         ``"local"`` (contact-local block, :mod:`fem.local`),
-        ``"condensed"`` (the whole surface block) or ``"newton"``.
+        ``"condensed"`` (the whole surface block) or ``"full"``.
     tol
         Newton tolerance on ``max |du_z|``, m.
     max_iterations
@@ -168,7 +168,7 @@ class StepSystem:
     @property
     def surface_only(self) -> bool:
         """Steps on the surface alone (proportional form, condensed solver)."""
-        return self.law.proportional and self.method != "newton"
+        return self.law.proportional and self.method != "full"
 
     def surface(self, state) -> np.ndarray:
         """Surface u_z (m) of a state."""
@@ -241,7 +241,7 @@ class StepSystem:
 
     def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray):
         m = self.model
-        if self.method == "newton":
+        if self.method == "full":
             A = self.stiffness(modulus)
             return newton_full(A, b, m.free, m.surface, m.traction, h0, u_guess,
                                tol=self.tol, max_iterations=self.max_iterations)

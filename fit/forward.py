@@ -31,8 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from fit.data import Curve
-from vecontact.case import Case, Numerics
+from halfspace.settings import Numerics
+from vecontact.case import Case
 from vecontact.errors import SolverError
+from vecontact.solvers import SOLVERS
 
 __all__ = [
     "FIT_COARSENING",
@@ -45,6 +47,8 @@ __all__ = [
 ]
 
 #: coarse-but-converged settings for the many runs of a fit: factors on the case's values
+#: the solver of the fit's forward model (from the registry; its section is ``[numerics]``)
+FIT_SOLVER = "halfspace"
 FIT_COARSENING = {"step_tol": 10.0, "max_drive_step": 2.0}
 
 
@@ -102,7 +106,7 @@ def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
     overrides set ``dr`` = ``grid_coarsening`` x its finest spacing, its
     extent ``r_max`` and its pressure order, unless the case sets them.
     """
-    from halfspace import solve
+    solve = SOLVERS[FIT_SOLVER].load()
 
     if case.numerics.dr is not None or case.numerics.grid != "graded":
         return {}
@@ -117,7 +121,7 @@ def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
 def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
                 *, coarse: bool = True) -> np.ndarray:
     """Model force (N) at the times ``t_eval`` with the drive shifted by ``h0_offset``."""
-    from halfspace import solve
+    solve = SOLVERS[FIT_SOLVER].load()
 
     result = solve(_path_case(case, drive, h0_offset, coarse=coarse))
     return np.interp(t_eval, result.t, result.force)

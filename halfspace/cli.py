@@ -4,19 +4,20 @@ from __future__ import annotations
 
 import argparse
 
-from vecontact.case import Numerics
+from halfspace.settings import Numerics
 from vecontact.cli import add_case_arguments, case_from_args, progress_for
+from vecontact.solvers import SOLVERS
 
 __all__ = ["register"]
 
 
 def _run(args: argparse.Namespace) -> int:
-    from halfspace import solve
     from vecontact.io import write_outputs
     from vecontact.table import format_summary
 
     extra = {"numerics.method": args.method} if args.method else {}
-    case = case_from_args(args, extra)
+    case = case_from_args(args, extra, solver="halfspace")
+    solve = SOLVERS["halfspace"].load()
     update, close = progress_for(args, f"halfspace/{case.numerics.method}")
     try:
         result = solve(case, progress=update)

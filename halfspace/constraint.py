@@ -60,10 +60,10 @@ from halfspace.static import DMT_FORCE
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
 from vecontact.drive import Drive
-from vecontact.errors import CaseError, SolverError
+from vecontact.errors import SolverError
 from vecontact.result import Jump, Result
 
-__all__ = ["ConstraintFold", "solve_constrained", "solve_step"]
+__all__ = ["ConstraintFold", "grid_case", "solve_constrained", "solve_step"]
 
 #: outer (h0) Newton iterations per step
 MAX_OUTER = 30
@@ -317,7 +317,7 @@ class ConstrainedStepper:
                     h_center_after=after.ev.gap[0] * z0, base=base)
 
 
-def _grid_case(case: Case) -> Case:
+def grid_case(case: Case) -> Case:
     """The case the grid is chosen for (:func:`halfspace.model.discretization`).
 
     A load drive's knots are forces, so the grid rules see an equivalent
@@ -335,10 +335,7 @@ def solve_constrained(case: Case, *, started: float, progress=None) -> Result:
     """Solve a cantilever or load-controlled case (module docstring)."""
     from halfspace.solver import result_from_states
 
-    if case.numerics.method != "newton":
-        raise CaseError("numerics.method", f"{case.numerics.method!r} drives h0 only; a "
-                        "[cantilever] or a load drive needs 'newton'")
-    model = build_model(_grid_case(case))
+    model = build_model(grid_case(case))
     stepper = ConstrainedStepper(case, model)
     records, jumps, broke = stepper.run(progress)
     t = np.array([r[0] for r in records]) * stepper.time_unit

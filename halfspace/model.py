@@ -39,6 +39,7 @@ __all__ = [
     "Model",
     "build_grid",
     "build_model",
+    "check_grid",
     "check_cost",
     "cost_estimate",
     "edge_grid_spec",
@@ -314,11 +315,7 @@ def _fixed_nodes(case: Case) -> tuple[np.ndarray, int]:
         n_points = num.n_points if num.n_points is not None else 300
         if order == 2 and n_points % 2 == 0:
             n_points += 1  # quadratic elements need an odd node count
-        if num.r_max is not None or num.r_fine is not None:
-            raise CaseError("numerics.r_max", "a uniform grid is set by dr and n_points only")
-    else:
-        if num.n_points is not None:
-            raise CaseError("numerics.n_points", "is for grid = 'uniform'; a graded grid uses dr")
+    else:  # n_points with a graded grid is refused by Numerics
         r_fine_auto, r_max_auto = _default_extent(case)
         r_fine = num.r_fine if num.r_fine is not None else r_fine_auto
         r_max = num.r_max if num.r_max is not None else max(r_max_auto, r_fine)
@@ -338,6 +335,33 @@ def _fixed_nodes(case: Case) -> tuple[np.ndarray, int]:
                             growth=num.growth)
     check_cost(len(nodes), "numerics.n_points" if uniform else "numerics.dr")
     return nodes, order
+
+
+def check_grid(case: Case) -> None:
+    """Refuse, at load time, a grid that the solver would refuse (CaseError).
+
+    Runs the solver's own choice of grid for the case's method (the
+    proxy drive of a constrained case, the published grid of picard, no
+    grid for cda, whose grid is fixed) up to the nodes, without the
+    operators: cheap enough for every case that is loaded.
+    """
+    num = case.numerics
+    if case.is_constrained:
+        if num.method != "newton":
+            raise CaseError("numerics.method", f"{num.method!r} drives h0 only; a "
+                            "[cantilever] or a load drive needs 'newton'")
+        from halfspace.constraint import grid_case
+
+        _fixed_nodes(grid_case(case))
+    elif num.method == "picard":
+        from halfspace.picard import picard_case
+
+        _fixed_nodes(picard_case(case))
+    elif num.method == "newton":
+        if uses_edge_grid(case):
+            edge_grid_spec(case)
+        else:
+            _fixed_nodes(case)
 
 
 def uses_edge_grid(case: Case) -> bool:

@@ -28,7 +28,8 @@ import numpy as np
 
 from halfspace.equilibrium import Evaluation, StepProblem
 from halfspace.model import Model
-from vecontact.case import Case, Numerics
+from halfspace.settings import Numerics
+from vecontact.case import Case
 from vecontact.errors import SolverError
 
 __all__ = ["STATIC_TOL_CENTER", "STATIC_TOL_MEAN", "picard_static_path", "relaxed_state",

@@ -89,7 +89,9 @@ def register(subparsers) -> None:
     p.add_argument("sweep", nargs="?", help="sweep file (TOML); default: the embedded case 7 sweep")
     p.add_argument("--case", help="base case file (replaces the sweep file's base)")
     add_output_argument(p, default="vecontact-out")
-    p.add_argument("--solver", choices=("halfspace", "fem"), help="solver (default: halfspace)")
+    from vecontact.solvers import SOLVERS
+
+    p.add_argument("--solver", choices=tuple(SOLVERS), help="solver (default: halfspace)")
     p.add_argument("--executor", choices=("serial", "processes", "dask"),
                    help="where cases run (default: processes; dask with --scheduler)")
     p.add_argument("--workers", type=int, help="worker processes (default: CPU count)")

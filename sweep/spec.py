@@ -40,7 +40,7 @@ import numpy as np
 from vecontact import __version__
 from vecontact.case import Case, load_case
 from vecontact.errors import CaseError
-from vecontact.run import SOLVERS
+from vecontact.solvers import SOLVERS
 
 __all__ = [
     "DEFAULT_SWEEP_TOML",
@@ -205,9 +205,11 @@ def _grid_values(key: str, value: Any) -> tuple[Any, ...]:
     return tuple(value)
 
 
-def _resolve(base: Case, common: dict[str, Any], overrides: dict[str, Any], index: int) -> Case:
+def _resolve(base: Case, common: dict[str, Any], overrides: dict[str, Any], index: int,
+             solver: str) -> Case:
+    """The case of one point, with the whole-case checks of ``solver``."""
     try:
-        return base.with_overrides({**common, **overrides})
+        return base.with_overrides({**common, **overrides}).check(solver)
     except (CaseError, TypeError, ValueError) as exc:
         where = " ".join(f"{k}={_short(v)}" for k, v in overrides.items()) or "the base case"
         field_, message = (exc.field, exc.message) if isinstance(exc, CaseError) else ("sweep", str(exc))
@@ -278,7 +280,7 @@ def parse_sweep(
 
     points, seen = [], {}
     for i, overrides in enumerate(combos):
-        case = _resolve(base, common, overrides, i)
+        case = _resolve(base, common, overrides, i, solver)
         key = case_key(case, solver)
         if key in seen:
             raise CaseError(

@@ -10,18 +10,19 @@ import tomllib
 import numpy as np
 import pytest
 
+from fem.settings import FemSettings
+from halfspace.settings import Numerics
 from vecontact.case import (
     DEFAULT_CASE_TOML,
     Case,
     CreepTerm,
-    FemSettings,
     Geometry,
     Material,
-    Numerics,
     default_case,
     load_case,
 )
 from vecontact.errors import CaseError
+from vecontact.solvers import SOLVERS
 
 
 def base() -> dict:
@@ -602,10 +603,12 @@ def test_the_readme_case_example_is_the_default_case():
     section = readme.split("## Case file", 1)[1]
     block = section.split("```toml\n", 1)[1].split("```", 1)[0]
     assert Case.from_dict(tomllib.loads(block)) == default_case()
-    # every numerics and fem key is documented
-    for settings in (Numerics, FemSettings):
-        for key in (f.name for f in dataclasses.fields(settings)):
-            assert f"`{key}`" in section, key
+    # every key of every solver's section is documented in docs/interface.md
+    interface = (Path(__file__).resolve().parents[1] / "docs" / "interface.md").read_text()
+    for entry in SOLVERS.values():
+        text = interface.split(f"### `[{entry.section}]`", 1)[1].split("\n### ", 1)[0]
+        for key in (f.name for f in dataclasses.fields(entry.settings_class())):
+            assert f"`{key}`" in text, key
 
 
 @pytest.mark.parametrize("value", [[1], {"a": 1}, None, 3])

@@ -36,16 +36,18 @@ from vecontact.cantilever import Cantilever
 from vecontact.drive import Drive
 from vecontact.errors import CaseError
 from vecontact.powerlaw import TARGET_ERROR, PowerLawFit, fit_power_law, power_law_compliance
+from vecontact.validate import check_keys as _check_keys
+from vecontact.validate import number as _number
+from vecontact.validate import positive as _positive
 
 __all__ = [
     "Cantilever",
     "Case",
     "CreepTerm",
     "DEFAULT_CASE_TOML",
-    "FemSettings",
+    "CORE_SECTIONS",
     "Geometry",
     "Material",
-    "Numerics",
     "default_case",
     "load_case",
 ]
@@ -72,55 +74,6 @@ speed = 1e-6
 """
 
 
-# -- field checks -------------------------------------------------------------
-def _number(name: str, value: Any, expected: str = "a number") -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise CaseError(name, f"must be {expected}, got {value!r}")
-    value = float(value)
-    if math.isnan(value):
-        raise CaseError(name, f"must be {expected}, got NaN")
-    return value
-
-
-def _positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
-    value = _number(name, value, "a number > 0" + (" (inf allowed)" if allow_inf else ""))
-    if math.isinf(value) and not allow_inf:
-        raise CaseError(name, f"must be finite and > 0, got {value}")
-    if not value > 0:
-        raise CaseError(name, f"must be > 0, got {value:g}")
-    return value
-
-
-def _interval(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
-    """A number in [lo, hi] (or (lo, hi] with ``open_lo``)."""
-    text = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-    v = _number(name, value, f"a number in {text}")
-    if not ((lo < v) if open_lo else (lo <= v)) or not v <= hi:
-        raise CaseError(name, f"must be in {text}; got {v:g}")
-    return v
-
-
-def _integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
-    """An integer >= lo (and <= hi when given); booleans are not integers."""
-    ok = isinstance(value, int) and not isinstance(value, bool) and value >= lo
-    if hi is None:
-        if not ok:
-            raise CaseError(name, f"must be an integer >= {lo}; got {value!r}")
-    elif not (ok and value <= hi):
-        raise CaseError(name, f"must be an integer in [{lo}, {hi}]; got {value!r}")
-    return value
-
-
-def _optional_positive(name: str, value: Any) -> float | None:
-    return None if value is None else _positive(name, value)
-
-
-def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        hint = difflib.get_close_matches(str(value), choices, n=1)
-        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise CaseError(name, f"must be one of {', '.join(map(repr, choices))}; got {value!r}{extra}")
-    return value
 
 
 # -- sections -----------------------------------------------------------------
@@ -385,144 +338,27 @@ class Material:
         return {"E_0": self.E_0, "terms": [{"E": t.modulus, "tau": t.tau} for t in self.terms]}
 
 
-@dataclass(frozen=True)
-class Numerics:
-    """Numerical settings of the half-space solver (SI). See README.
-
-    ``None`` means "chosen automatically from the case".
-    """
-
-    method: str = "newton"  # newton (default) | picard | cda
-    grid: str = "graded"  # graded | uniform | edge (follows the contact edge)
-    dr: float | None = None  #: m, finest radial spacing
-    n_points: int | None = None  # uniform grid: number of nodes
-    r_fine: float | None = None  #: m, extent of the fine zone (graded)
-    r_max: float | None = None  #: m, grid extent
-    growth: float = 1.1  # graded grid: spacing ratio beyond r_fine
-    pressure_order: int | None = None  # pressure interpolation: 1 linear, 2 quadratic (auto)
-    step_tol: float = 4e-12  #: m, local error tolerance of adaptive steps
-    max_drive_step: float = 0.5e-9  #: m
-    drive_step: float | None = None  #: m, fixed drive step (picard: 0.01 nm)
-    newton_tol: float = 1e-5  # relative to z0 (5 fm for z0 = 0.5 nm)
-    max_iterations: int = 60
-    picard_mixing: float = 0.1  # largest Picard mixing parameter
-    picard_min_iterations: int = 20
-    picard_max_iterations: int = 3000
-    profile_spacing: float = 2e-9  #: m of h0 between saved profiles
-    trace_unstable: bool = False  # static drive: also report unstable branch
-
-    METHODS = ("newton", "picard", "cda")
-
-    def _check_edge_grid(self) -> None:
-        """Keys that a grid following the contact edge makes meaningless."""
-        if self.method != "newton":
-            raise CaseError("numerics.grid", f"'edge' is for method = 'newton' (the {self.method} "
-                            "method runs on a fixed grid)")
-        meaningless = {
-            "n_points": "the node count follows from the edge band and its grading",
-            "r_fine": "there is no fixed fine zone: the fine band follows the contact edge",
-        }
-        for key, why in meaningless.items():
-            if getattr(self, key) is not None:
-                raise CaseError(f"numerics.{key}", f"has no meaning with grid = 'edge' ({why})")
-        if self.pressure_order == 2:
-            raise CaseError("numerics.pressure_order", "must be 1 with grid = 'edge' (linear "
-                            "pressure: quadratic interpolation traps the edge at nodes)")
-
-    def __post_init__(self) -> None:
-        _choice("numerics.method", self.method, self.METHODS)
-        _choice("numerics.grid", self.grid, ("graded", "uniform", "edge"))
-        if self.grid == "edge":
-            self._check_edge_grid()
-        for key in ("dr", "r_fine", "r_max", "drive_step"):
-            v = getattr(self, key)
-            if v is not None:
-                object.__setattr__(self, key, _positive(f"numerics.{key}", v))
-        for key in ("step_tol", "max_drive_step", "newton_tol", "profile_spacing"):
-            object.__setattr__(self, key, _positive(f"numerics.{key}", getattr(self, key)))
-        if self.n_points is not None:
-            _integer("numerics.n_points", self.n_points, 10, 20000)
-        for key in ("max_iterations", "picard_min_iterations", "picard_max_iterations"):
-            _integer(f"numerics.{key}", getattr(self, key), 1)
-        _interval("numerics.growth", self.growth, 1.0, 2.0)
-        _interval("numerics.picard_mixing", self.picard_mixing, 0.0, 1.0, open_lo=True)
-        if self.r_fine is not None and self.r_max is not None and self.r_fine > self.r_max:
-            raise CaseError(
-                "numerics.r_fine",
-                f"must not exceed numerics.r_max ({self.r_max:g} m); got {self.r_fine:g} m",
-            )
-        if not isinstance(self.trace_unstable, bool):
-            raise CaseError("numerics.trace_unstable", "must be true or false")
-        if self.pressure_order is not None and (
-            self.pressure_order not in (1, 2) or isinstance(self.pressure_order, bool)
-        ):
-            raise CaseError("numerics.pressure_order", f"must be 1 or 2; got {self.pressure_order!r}")
+#: the sections of the case itself; each solver adds its settings section (vecontact.solvers)
+CORE_SECTIONS = ("geometry", "forces", "material", "drive", "cantilever")
 
 
-@dataclass(frozen=True)
-class FemSettings:
-    """Settings of the finite-element model (``[fem]``), SI. See README.
+def sections() -> tuple[str, ...]:
+    """Every section a case file may have: the core ones, then each solver's."""
+    from vecontact.solvers import SOLVERS
 
-    ``None`` means "chosen automatically from the case".
-    """
-
-    poisson: float = 0.3
-    counterface: str = "flat"  # flat (rigid) | sphere (identical sphere, mirror symmetry)
-    relaxation: str = "proportional"  # proportional | shear (bulk modulus does not relax)
-    holder: str = "equator"  # rigid frictionless plate at the equatorial plane
-    pole_element_size: float = 2e-9  #: m, element edge at the pole and over fine_radius
-    fine_radius: float | None = None  #: m, surface zone kept at pole_element_size
-    growth: float = 0.3  # size-field slope: element size grows by this per m of distance
-    max_element_size: float | None = None  #: m, default R_s / 20
-    refinements: int = 0  # uniform refinements of the graded mesh
-    sphere_radius: float | None = None  #: m, default from the geometry
-    method: str = "local"  # local (contact-local block) | condensed (whole surface) | newton (full)
-    local_gap: float | None = None  #: m, nonlinear block: gap within this of the smallest (3 z0)
-    far_tol: float = 1e-7  # far-field lag of the local block converged to far_tol * z0
-    gap_tol: float = 0.05  # largest relative change of a surface gap per step
-    max_drive_step: float = 0.125e-9  #: m of h0 per step
-    newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
-    max_iterations: int = 60
-    surface_order: int = 8  # Gauss order on surface facets
-
-    METHODS = ("local", "condensed", "newton")
-
-    def __post_init__(self) -> None:
-        nu = _number("fem.poisson", self.poisson, "a number in [0, 0.5)")
-        if not 0.0 <= nu < 0.5:
-            raise CaseError("fem.poisson", f"must be in [0, 0.5); got {nu:g}")
-        _choice("fem.counterface", self.counterface, ("flat", "sphere"))
-        _choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
-        _choice("fem.holder", self.holder, ("equator",))
-        _choice("fem.method", self.method, self.METHODS)
-        for key in ("pole_element_size", "max_drive_step", "newton_tol", "far_tol"):
-            _positive(f"fem.{key}", getattr(self, key))
-        for key in ("fine_radius", "max_element_size", "sphere_radius", "local_gap"):
-            _optional_positive(f"fem.{key}", getattr(self, key))
-        _interval("fem.growth", self.growth, 0.02, 1.0)
-        _interval("fem.gap_tol", self.gap_tol, 0.0, 1.0, open_lo=True)
-        for key, lo, hi in (("refinements", 0, 3), ("max_iterations", 1, 10000),
-                            ("surface_order", 2, 20)):
-            _integer(f"fem.{key}", getattr(self, key), lo, hi)
+    return CORE_SECTIONS + tuple(e.section for e in SOLVERS.values())
 
 
-def _check_keys(section: str, d: Any, allowed: tuple[str, ...]) -> None:
-    if not isinstance(d, dict):
-        raise CaseError(section, f"must be a table, got {type(d).__name__}")
-    for key in d:
-        if key not in allowed:
-            hint = difflib.get_close_matches(key, allowed, n=1)
-            extra = f"; did you mean {hint[0]!r}?" if hint else f"; allowed: {', '.join(allowed)}"
-            raise CaseError(f"{section}.{key}", f"unknown key{extra}")
+def __getattr__(name: str):
+    # the solvers' settings classes, kept importable from here (moved to the solvers)
+    from vecontact.solvers import SOLVERS
 
-
-def _dataclass_from_dict(cls, section: str, d: dict):
-    names = tuple(f.name for f in dataclasses.fields(cls))
-    _check_keys(section, d, names)
-    return cls(**d)
-
-
-SECTIONS = ("geometry", "forces", "material", "drive", "cantilever", "numerics", "fem")
+    if name == "SECTIONS":
+        return sections()
+    for entry in SOLVERS.values():
+        if entry.settings.rpartition(":")[2] == name:
+            return entry.settings_class()
+    raise AttributeError(f"module 'vecontact.case' has no attribute {name!r}")
 DRIVE_KEYS = ("kind", "start", "turn", "speed", "points")
 MATERIAL_KEYS = ("E", "E_inf", "E_0", "tau", "terms", "power_coefficient", "power_exponent")
 
@@ -540,10 +376,12 @@ class Case:
     forces: VanDerWaals
     material: Material
     drive: Drive
-    numerics: Numerics = field(default_factory=Numerics)
-    fem: FemSettings = field(default_factory=FemSettings)
     #: the probe's spring (``[cantilever]``); None = rigid drive of h0
     cantilever: Cantilever | None = None
+    #: each solver's settings section as ``((section, settings), ...)`` in the
+    #: order of :data:`vecontact.solvers.SOLVERS` (defaults filled in); read
+    #: one as ``case.<section>``, e.g. ``case.numerics``, ``case.fem``
+    solver_settings: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         _positive("forces.hamaker", self.forces.hamaker)
@@ -561,10 +399,29 @@ class Case:
             f_max = max(0.0, max(f for _, f in drive.points))
             depth = (3 * f_max * self.radius / (2 * self.material.E_inf)) ** (2 / 3) / self.radius
             object.__setattr__(self, "drive", drive.with_depth(depth))
-        if self.cantilever is not None and self.numerics.trace_unstable and drive.is_static:
-            raise CaseError("numerics.trace_unstable",
-                            "is not available with [cantilever] (the static path under a "
-                            "spring is traced as stable states and jumps only)")
+        object.__setattr__(self, "solver_settings", _complete_settings(self.solver_settings))
+
+    def __getattr__(self, name: str) -> Any:
+        # a solver's settings section (only reached when no field has the name)
+        settings = self.__dict__.get("solver_settings")
+        if settings is not None and not name.startswith("_"):
+            for section, value in settings:
+                if section == name:
+                    return value
+        raise AttributeError(f"'Case' object has no attribute {name!r}")
+
+    def check(self, solver: str) -> Case:
+        """The case itself after the whole-case checks of ``solver``.
+
+        A solver's checks that need the whole case (its grid or mesh
+        against the geometry, the force range and the drive) run here,
+        before any work: CaseError names the field. ``solve`` makes the
+        same checks, so skipping this only finds the error later.
+        """
+        from vecontact.solvers import get
+
+        get(solver).check(self)
+        return self
 
     # -- derived quantities (never stored twice) ---------------------------
     @property
@@ -583,7 +440,7 @@ class Case:
     # -- (de)serialization --------------------------------------------------
     @classmethod
     def from_dict(cls, d: dict) -> Case:
-        _check_keys("case", d, SECTIONS)
+        _check_keys("case", d, sections())
         for name in ("geometry", "forces", "material", "drive"):
             if name not in d:
                 raise CaseError(name, "section is required")
@@ -602,23 +459,20 @@ class Case:
             ),
             material=Material.from_dict(d["material"]),
             drive=Drive(**drive_d),
-            numerics=_dataclass_from_dict(Numerics, "numerics", d.get("numerics", {})),
-            fem=_dataclass_from_dict(FemSettings, "fem", d.get("fem", {})),
             cantilever=(Cantilever.from_dict(d["cantilever"]) if "cantilever" in d else None),
+            solver_settings=_read_settings(d),
         )
 
     def to_dict(self) -> dict:
         """Nested dict of the full resolved case (TOML/JSON-able)."""
-        numerics = {k: v for k, v in dataclasses.asdict(self.numerics).items() if v is not None}
-        fem = {k: v for k, v in dataclasses.asdict(self.fem).items() if v is not None}
         out = {
             "geometry": self.geometry.to_dict(),
             "forces": {"hamaker": self.forces.hamaker, "z0": self.forces.z0},
             "material": self.material.to_dict(),
             "drive": self.drive.to_dict(),
-            "numerics": numerics,
-            "fem": fem,
         }
+        for section, settings in self.solver_settings:
+            out[section] = {k: v for k, v in dataclasses.asdict(settings).items() if v is not None}
         if self.cantilever is not None:
             out["cantilever"] = self.cantilever.to_dict()
         return out
@@ -644,9 +498,10 @@ class Case:
         given: set[str] = set()
         for key, value in overrides.items():
             parts = key.split(".")
-            if parts[0] not in SECTIONS:
-                hint = difflib.get_close_matches(parts[0], SECTIONS, n=1)
-                extra = f"; did you mean {hint[0]!r}?" if hint else f"; sections: {', '.join(SECTIONS)}"
+            known = sections()
+            if parts[0] not in known:
+                hint = difflib.get_close_matches(parts[0], known, n=1)
+                extra = f"; did you mean {hint[0]!r}?" if hint else f"; sections: {', '.join(known)}"
                 raise CaseError(key, "unknown section" + extra)
             if len(parts) == 1:
                 d[parts[0]] = value
@@ -667,7 +522,8 @@ class Case:
                     d["geometry"].pop("radius", None)
                     d["geometry"][name] = value
             else:
-                d[section][name] = value
+                d[section][_new_name(section, name)] = value
+        _carry_over(d, overrides)
         if isinstance(d.get("material"), dict):
             d["material"] = _finish_material(d["material"])
         if isinstance(d.get("drive"), dict) and "drive" not in given:
@@ -681,6 +537,85 @@ class Case:
 
         text = json.dumps(self.to_dict(), sort_keys=True, default=float)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _read_settings(d: dict) -> tuple[tuple[str, Any], ...]:
+    """Each solver's settings from its section of the case dict ``d``.
+
+    A key another section has taken over (``Settings.INHERITS = {"other.key":
+    "key"}``) is carried over when this section does not give it, with a
+    deprecation message naming the new key.
+    """
+    from vecontact.solvers import SOLVERS
+    from vecontact.validate import deprecated, settings_from_dict
+
+    out = []
+    for entry in SOLVERS.values():
+        cls = entry.settings_class()
+        own = dict(d.get(entry.section, {})) if isinstance(d.get(entry.section), dict) \
+            else d.get(entry.section, {})
+        for source, key in getattr(cls, "INHERITS", {}).items():
+            section, _, name = source.partition(".")
+            other = d.get(section)
+            if isinstance(own, dict) and isinstance(other, dict) and name in other \
+                    and key not in own:
+                deprecated(f"{source} as a setting of [{entry.section}]",
+                           f"{entry.section}.{key}", f"carried over: {other[name]!r}")
+                own[key] = other[name]
+        out.append((entry.section, settings_from_dict(cls, entry.section, own)))
+    return tuple(out)
+
+
+def _settings_class(section: str):
+    from vecontact.solvers import by_section
+
+    entry = by_section().get(section)
+    return entry.settings_class() if entry is not None else None
+
+
+def _new_name(section: str, name: str) -> str:
+    """The current name of a (possibly renamed) key of a solver section."""
+    from vecontact.validate import deprecated
+
+    new = getattr(_settings_class(section), "RENAMED", {}).get(name)
+    if new is None:
+        return name
+    deprecated(f"{section}.{name}", f"{section}.{new}")
+    return new
+
+
+def _carry_over(d: dict, overrides: dict[str, Any]) -> None:
+    """An override of a key another section inherits (``INHERITS``) sets it there too."""
+    from vecontact.solvers import SOLVERS
+    from vecontact.validate import deprecated
+
+    for entry in SOLVERS.values():
+        for source, key in getattr(entry.settings_class(), "INHERITS", {}).items():
+            target = f"{entry.section}.{key}"
+            if source in overrides and target not in overrides \
+                    and isinstance(d.get(entry.section), dict):
+                deprecated(f"{source} as a setting of [{entry.section}]", target,
+                           f"carried over: {overrides[source]!r}")
+                d[entry.section][key] = overrides[source]
+
+
+def _complete_settings(given: Any) -> tuple[tuple[str, Any], ...]:
+    """``given`` in registry order, each missing section at its defaults."""
+    from vecontact.solvers import SOLVERS
+
+    given = dict(given)
+    out = []
+    for entry in SOLVERS.values():
+        cls = entry.settings_class()
+        value = given.pop(entry.section, None)
+        if value is None:
+            value = cls()
+        elif not isinstance(value, cls):
+            raise CaseError(entry.section, f"must be a {cls.__name__}, got {type(value).__name__}")
+        out.append((entry.section, value))
+    if given:
+        raise CaseError(next(iter(given)), "is not the settings section of any solver")
+    return tuple(out)
 
 
 def _override_material(current: dict, name: str, value: Any) -> dict:
@@ -749,8 +684,13 @@ def _finish_drive(d: dict, given: set[str]) -> dict:
     return d
 
 
-def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Case:
-    """Read and validate a case from a TOML file (``None``: the default case)."""
+def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
+              *, solver: str | None = None) -> Case:
+    """Read and validate a case from a TOML file (``None``: the default case).
+
+    With ``solver``, also the whole-case checks of that solver
+    (:meth:`Case.check`).
+    """
     if source is None:
         d = tomllib.loads(DEFAULT_CASE_TOML)
     else:
@@ -768,7 +708,8 @@ def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None
         except tomllib.TOMLDecodeError as exc:
             raise CaseError("", f"{path} is not valid TOML: {exc}") from None
     case = Case.from_dict(d)
-    return case.with_overrides(overrides) if overrides else case
+    case = case.with_overrides(overrides) if overrides else case
+    return case.check(solver) if solver is not None else case
 
 
 def default_case() -> Case:

@@ -25,6 +25,7 @@ from typing import Any
 from vecontact import __version__
 from vecontact.case import DEFAULT_CASE_TOML, Case, load_case
 from vecontact.errors import CaseError, SolverError
+from vecontact.solvers import SOLVERS, SolverUnavailable, command_available
 
 __all__ = [
     "add_case_arguments", "add_output_argument", "case_from_args", "main", "parse_assignment",
@@ -34,8 +35,7 @@ __all__ = [
 #: modules that add subcommands (skipped when the package is absent)
 COMMAND_MODULES = (
     "halfspace.cli",
-    "fem.cli",
-    "meshes.cli",
+    "fem.cli",  # also ``mesh``: the FEM owns the mesh settings
     "compare.cli",
     "sweep.cli",
     "fit.cli",
@@ -107,12 +107,14 @@ def add_case_arguments(parser: argparse.ArgumentParser, *, out_default: str = "v
     parser.add_argument("--no-plots", action="store_true", help="skip PNG plots")
 
 
-def case_from_args(args: argparse.Namespace, extra: dict[str, Any] | None = None) -> Case:
+def case_from_args(args: argparse.Namespace, extra: dict[str, Any] | None = None, *,
+                   solver: str | None = None) -> Case:
+    """The case of the command line; with ``solver``, checked for that solver too."""
     overrides: dict[str, Any] = dict(parse_assignment(s) for s in args.set)
     if args.speed is not None:
         overrides["drive.speed"] = args.speed
     overrides.update(extra or {})
-    return load_case(args.case, overrides)
+    return load_case(args.case, overrides, solver=solver)
 
 
 def progress_for(args: argparse.Namespace, desc: str):
@@ -133,12 +135,12 @@ def progress_for(args: argparse.Namespace, desc: str):
 
 
 def _cmd_case(args: argparse.Namespace) -> int:
-    if args.case is None and not args.set and args.speed is None:
+    if args.case is None and not args.set and args.speed is None and args.solver is None:
         sys.stdout.write(DEFAULT_CASE_TOML)
         return 0
     import json
 
-    print(json.dumps(case_from_args(args).to_dict(), indent=2))
+    print(json.dumps(case_from_args(args, solver=args.solver or "halfspace").to_dict(), indent=2))
     return 0
 
 
@@ -155,14 +157,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", nargs="?")
     p.add_argument("--speed", type=float)
     p.add_argument("--set", action="append", default=[])
+    p.add_argument("--solver", choices=tuple(SOLVERS),
+                   help="also run this solver's whole-case checks (default: halfspace)")
     p.set_defaults(func=_cmd_case)
     broken = []
     for name in COMMAND_MODULES:
-        try:
-            found = importlib.util.find_spec(name) is not None
-        except ModuleNotFoundError:
-            found = False
-        if not found:
+        if not command_available(name):
             continue
         try:
             importlib.import_module(name).register(sub)
@@ -189,6 +189,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CaseError as exc:
         print(f"vecontact: error: {exc}", file=sys.stderr)
         return 2
+    except SolverUnavailable as exc:
+        print(f"vecontact: error: solver unavailable: {exc}", file=sys.stderr)
+        return 1
     except SolverError as exc:
         print(f"vecontact: solver failed: {exc}", file=sys.stderr)
         return 1

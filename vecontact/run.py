@@ -1,31 +1,10 @@
-"""The solver registry and the one entry point that runs a case.
+"""Run a case with a named solver (kept for scripts; see :mod:`vecontact.solvers`).
 
-A solver is a module exposing ``solve(case, *, progress=None) -> Result``
-where ``progress`` (optional) is called with the completed fraction of the
-drive in [0, 1]. Solvers are imported lazily so that this shared layer
-does not depend on them at import time.
+The solver contract and the registry live in :mod:`vecontact.solvers`;
+this module re-exports its :func:`~vecontact.solvers.run_case` and
+:data:`~vecontact.solvers.SOLVERS`.
 """
 
-from __future__ import annotations
-
-import importlib
-from collections.abc import Callable
-
-from vecontact.case import Case
-from vecontact.errors import CaseError
-from vecontact.result import Result
+from vecontact.solvers import SOLVERS, run_case
 
 __all__ = ["SOLVERS", "run_case"]
-
-#: solver name -> module implementing ``solve(case, *, progress=None)``
-SOLVERS = {"halfspace": "halfspace", "fem": "fem"}
-
-
-def run_case(
-    case: Case, solver: str = "halfspace", *, progress: Callable[[float], None] | None = None
-) -> Result:
-    """Run ``case`` with the named solver and return its Result."""
-    if solver not in SOLVERS:
-        raise CaseError("solver", f"must be one of {', '.join(SOLVERS)}; got {solver!r}")
-    module = importlib.import_module(SOLVERS[solver])
-    return module.solve(case, progress=progress)

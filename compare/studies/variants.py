@@ -19,7 +19,8 @@ from itertools import product
 from compare.metrics import compare_results
 from compare.runner import RunCache, SolverUnavailable
 from compare.studies.common import METRIC_COLUMNS, METRIC_UNITS, Study, comparison_row, run_pair
-from vecontact.case import Case, FemSettings, default_case
+from fem.settings import FemSettings
+from vecontact.case import Case, default_case
 from vecontact.errors import CaseError, SolverError
 
 __all__ = [

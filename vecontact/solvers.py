@@ -1,0 +1,200 @@
+"""The solver contract and the one registry of solvers.
+
+Every solver of a case (today :mod:`halfspace`, the production path, and
+:mod:`fem`, the audit) is reached through :data:`SOLVERS`, by ``run``,
+``fem``, ``compare``, ``sweep`` and ``fit`` alike. A solver is a
+:class:`SolverEntry` that names, as import strings so that nothing is
+imported before it is used, a module with ``solve``, the case section
+that holds its settings and the dataclass of that section.
+
+Rules for implementers (what every solver receives, returns and raises):
+
+1. **Settings.** A solver owns one section of the case
+   (``SolverEntry.section``, e.g. ``[numerics]``), described by a frozen
+   dataclass (``SolverEntry.settings``) whose fields are the section's
+   keys, SI, each with its default, unit and meaning in the class
+   docstring. The module holding the dataclass imports no heavy
+   dependency of the solver (the core, ``vecontact case`` and
+   ``sweep --dry-run`` load it without scikit-fem).
+2. **Validation at load.** The dataclass checks its fields and their
+   combinations in ``__post_init__``. Checks that need the whole case
+   (the material, the drive, the geometry) are the function
+   ``SolverEntry.validate``, ``validate(case) -> None``, called when the
+   case is built. Both raise :class:`~vecontact.errors.CaseError` naming
+   the dotted field (``"fem.fine_radius"``). Whatever ``solve`` would
+   refuse for its settings, these refuse first: a case that loads runs.
+   A renamed key stays accepted: the dataclass lists it in its class
+   attribute ``RENAMED = {old_key: new_key}`` and reading the section
+   (:func:`vecontact.validate.settings_from_dict`) says once that it is
+   deprecated, naming the new key (:func:`vecontact.validate.deprecated`).
+3. **Input.** ``solve(case, *, progress=None) -> Result`` receives the
+   resolved, validated :class:`~vecontact.case.Case` (SI) and reads its
+   own settings as ``case.<section>`` (e.g. ``case.numerics``). It reads
+   no other solver's section: those are listed in ``SolverEntry.ignores``
+   so that runs differing only there are shared (the compare cache).
+   It never mutates the case.
+4. **Output.** It returns a :class:`~vecontact.result.Result` (SI, one
+   schema for every solver) with ``solver`` set to its registry name,
+   ``method`` to the method it ran, and its diagnostics in ``settings``.
+5. **Progress.** ``progress`` (optional) is called with the completed
+   fraction of the drive, in [0, 1], non-decreasing; a solver that
+   cannot tell may call it only at the end.
+6. **Failure.** A run that cannot give a trustworthy answer raises
+   :class:`~vecontact.errors.SolverError` with the reason and, where
+   known, the time ``t`` (s) and ``h0`` (m) at which it failed (the CLI
+   exits with status 1). A bad case value found late is still a
+   :class:`~vecontact.errors.CaseError` (exit status 2). Any other
+   exception is a bug. A solver whose packages cannot be imported is
+   :class:`SolverUnavailable` (a SolverError naming the package).
+7. **Registration.** Add a :class:`SolverEntry` to :data:`SOLVERS`
+   (here, or :func:`register` at run time for a plug-in). The case then
+   accepts its section, ``vecontact case`` prints it, and ``compare``,
+   ``sweep`` and ``fit`` offer the solver by name.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from vecontact.errors import CaseError, SolverError
+
+if TYPE_CHECKING:
+    from vecontact.case import Case
+    from vecontact.result import Result
+
+__all__ = ["SOLVERS", "SolverEntry", "SolverUnavailable", "get", "register", "run_case"]
+
+
+class SolverUnavailable(SolverError):
+    """A solver cannot be imported (a missing or broken package)."""
+
+
+def _resolve(target: str) -> Any:
+    """The object named by ``"package.module:attribute"``."""
+    module, _, attribute = target.partition(":")
+    return getattr(importlib.import_module(module), attribute)
+
+
+@dataclass(frozen=True)
+class SolverEntry:
+    """One solver in the registry (see the module docstring, rule 7).
+
+    Parameters
+    ----------
+    name
+        Registry name (``--solver`` value, ``Result.solver``).
+    module
+        Module exposing ``solve(case, *, progress=None) -> Result``.
+    section
+        Case section holding the solver's settings (a TOML table name).
+    settings
+        ``"module:Class"`` of the section's frozen dataclass.
+    validate
+        ``"module:function"`` of the whole-case checks, or None.
+    ignores
+        Case sections that the solver never reads.
+    requires
+        ``(import name, distribution name)`` of the third-party packages
+        that ``module`` needs, checked to name a missing one.
+    """
+
+    name: str
+    module: str
+    section: str
+    settings: str
+    validate: str | None = None
+    ignores: tuple[str, ...] = ()
+    requires: tuple[tuple[str, str], ...] = ()
+
+    def settings_class(self) -> type:
+        return _resolve(self.settings)
+
+    def default_settings(self) -> Any:
+        return self.settings_class()()
+
+    def check(self, case: Case) -> None:
+        """Run the whole-case checks (raises CaseError naming the field)."""
+        if self.validate is not None:
+            _resolve(self.validate)(case)
+
+    def missing(self) -> str | None:
+        """Why a required package cannot be imported, or None."""
+        for module, distribution in self.requires:
+            try:
+                importlib.import_module(module)
+            except Exception as exc:  # an ImportError, or a broken install raising anything
+                return (f"{self.name}: needs the package {distribution}, which cannot be "
+                        f"imported ({type(exc).__name__}: {exc})")
+        return None
+
+    def load(self) -> Callable[..., Result]:
+        """The ``solve`` function (raises SolverUnavailable, naming the package)."""
+        reason = self.missing()
+        if reason is not None:
+            raise SolverUnavailable(reason)
+        try:
+            module = importlib.import_module(self.module)
+        except Exception as exc:  # a solver that fails to import is reported, not raised
+            raise SolverUnavailable(
+                f"{self.name}: cannot be imported ({type(exc).__name__}: {exc})") from exc
+        solve = getattr(module, "solve", None)
+        if not callable(solve):
+            raise SolverUnavailable(f"{self.name}: the module {self.module!r} has no solve(case)")
+        return solve
+
+
+#: every solver, by name; the order is the order of the case sections
+SOLVERS: dict[str, SolverEntry] = {
+    "halfspace": SolverEntry(
+        name="halfspace", module="halfspace.solver", section="numerics",
+        settings="halfspace.settings:Numerics", validate="halfspace.settings:validate",
+        ignores=("fem",),
+    ),
+    "fem": SolverEntry(
+        name="fem", module="fem.solver", section="fem",
+        settings="fem.settings:FemSettings", validate="fem.settings:validate",
+        ignores=("numerics",), requires=(("skfem", "scikit-fem"), ("meshio", "meshio")),
+    ),
+}
+
+
+def register(entry: SolverEntry) -> None:
+    """Add (or replace) a solver; its section becomes a case section."""
+    from vecontact.case import CORE_SECTIONS
+
+    if entry.section in CORE_SECTIONS:
+        raise ValueError(f"section {entry.section!r} belongs to the case itself")
+    SOLVERS[entry.name] = entry
+
+
+def get(name: str) -> SolverEntry:
+    """The entry of a solver (CaseError ``solver`` for an unknown name)."""
+    if name not in SOLVERS:
+        raise CaseError("solver", f"must be one of {', '.join(SOLVERS)}; got {name!r}")
+    return SOLVERS[name]
+
+
+def by_section() -> dict[str, SolverEntry]:
+    """Solver entries by the name of their settings section."""
+    return {e.section: e for e in SOLVERS.values()}
+
+
+def run_case(case: Case, solver: str = "halfspace", *,
+             progress: Callable[[float], None] | None = None) -> Result:
+    """Check ``case`` for the named solver, run it and return its Result."""
+    entry = get(solver)
+    solve = entry.load()
+    entry.check(case)
+    return solve(case, progress=progress)
+
+
+def command_available(name: str) -> bool:
+    """Whether the package ``name`` can be found (False if finding it fails)."""
+    try:
+        return importlib.util.find_spec(name) is not None
+    except Exception:  # a parent package that fails to import
+        return False
