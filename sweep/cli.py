@@ -59,6 +59,9 @@ def _run(args: argparse.Namespace) -> int:
         for p in spec.points:
             print(f"  {p.index:4d}  {p.key}  {p.label}")
         return 0
+    from vecontact.solvers import SOLVERS
+
+    SOLVERS[spec.solver].load()  # a missing package is one message, not a failure per point
     executor = _executor(args)
     report = run_sweep(spec, args.out, executor=executor, rerun_failed=args.rerun_failed,
                        progress=not args.quiet)

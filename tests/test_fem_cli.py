@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 SHORT = ["--set", "geometry.radius=2e-6", "--set", "drive.start=4e-9", "--set", "drive.turn=1.5e-9",
-         "--set", "fem.fine_radius=80e-9", "--set", "fem.growth=0.5",
+         "--set", "fem.fine_radius=80e-9", "--set", "fem.size_slope=0.5",
          "--set", "fem.max_element_size=0.4e-6", "--quiet", "--no-plots"]
 
 

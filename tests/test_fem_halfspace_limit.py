@@ -47,7 +47,7 @@ def test_jump_out_of_a_large_sphere_matches_halfspace():
 
     case = default_case().with_overrides(
         {"geometry.radius": 20e-6, "drive.start": 8e-9, "drive.turn": -2e-9})
-    coarse = case.with_overrides({"fem.growth": 0.6, "fem.max_element_size": 2e-6})
+    coarse = case.with_overrides({"fem.size_slope": 0.6, "fem.max_element_size": 2e-6})
     a, b = summary(fem.solve(coarse)), summary(halfspace.solve(case))
     assert abs(a["pull_off_force_N"] / b["pull_off_force_N"] - 1) < 3e-3
     assert abs(a["dissipated_energy_J"] / b["dissipated_energy_J"] - 1) < 1e-2

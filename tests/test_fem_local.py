@@ -20,7 +20,7 @@ from fem.stepping import StepSystem
 from vecontact.case import default_case
 
 #: R_s = 20 um with a coarse bulk (the surface mesh is the default one)
-BASE = {"geometry.radius": 20e-6, "fem.growth": 0.6, "fem.max_element_size": 2e-6}
+BASE = {"geometry.radius": 20e-6, "fem.size_slope": 0.6, "fem.max_element_size": 2e-6}
 
 
 def test_local_block_equals_whole_surface_block_on_a_drive():

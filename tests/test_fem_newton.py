@@ -13,7 +13,7 @@ def _short_case(method: str, relaxation: str = "proportional"):
     return default_case().with_overrides({
         "geometry.radius": 2e-6, "drive.start": 4e-9, "drive.turn": 1.5e-9, "fem.method": method,
         "fem.relaxation": relaxation, "fem.pole_element_size": 2e-9, "fem.fine_radius": 80e-9,
-        "fem.growth": 0.5, "fem.max_element_size": 0.4e-6, "fem.newton_tol": 1e-12,
+        "fem.size_slope": 0.5, "fem.max_element_size": 0.4e-6, "fem.newton_tol": 1e-12,
     })
 
 
@@ -28,8 +28,8 @@ def test_condensed_equals_full_newton(relaxation):
         return lambda system, state, index: last.__setitem__(method, state)
 
     fast = solve(_short_case("condensed", relaxation), on_step=keep("condensed"))
-    full = solve(_short_case("newton", relaxation), on_step=keep("newton"))
-    a, b = last["condensed"], last["newton"]
+    full = solve(_short_case("full", relaxation), on_step=keep("full"))
+    a, b = last["condensed"], last["full"]
     for name in ("u", "eps", "hist"):
         x, y = getattr(a, name), getattr(b, name)
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-7 * np.abs(y).max())

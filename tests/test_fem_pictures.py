@@ -22,7 +22,7 @@ from vecontact.case import load_case
 from vecontact.observables import pull_off_force
 
 SHORT = {"geometry.radius": 2e-6, "drive.start": 4e-9, "drive.turn": -1.5e-9,
-         "fem.fine_radius": 80e-9, "fem.growth": 0.5, "fem.max_element_size": 0.4e-6}
+         "fem.fine_radius": 80e-9, "fem.size_slope": 0.5, "fem.max_element_size": 0.4e-6}
 PICTURES = ("contact_max_load.png", "contact_pull_off.png")
 
 
