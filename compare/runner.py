@@ -10,13 +10,11 @@ sections each one ignores (so that its runs are shared).
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import time
 from collections.abc import Callable, Mapping
 
-from vecontact.case import Case
+from vecontact.case import Case, fingerprint
 from vecontact.errors import CaseError, SolverError
 from vecontact.result import Result
 from vecontact.solvers import SOLVERS, SolverUnavailable
@@ -61,11 +59,10 @@ def default_solvers() -> dict[str, Solve]:
 
 
 def _key(solver: str, case: Case) -> str:
-    d = case.to_dict()
-    for section in ignored_sections(solver):
-        d.pop(section, None)
-    text = json.dumps(d, sort_keys=True, default=float)
-    return solver + ":" + hashlib.sha256(text.encode()).hexdigest()[:20]
+    # the case as the solver reads it (its registry entry's ignored sections left out)
+    if solver not in SOLVERS:
+        return f"{solver}:{fingerprint(case, length=20)}"
+    return f"{solver}:{fingerprint(case, solver, length=20)}"
 
 
 class RunCache:

@@ -27,7 +27,6 @@ resolved and validated before anything runs: a bad key or value is a
 from __future__ import annotations
 
 import difflib
-import hashlib
 import itertools
 import math
 import tomllib
@@ -38,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from vecontact import __version__
-from vecontact.case import Case, load_case
+from vecontact.case import Case, fingerprint, load_case
 from vecontact.errors import CaseError
 from vecontact.solvers import SOLVERS
 
@@ -83,10 +82,14 @@ RANGE_FORMS = ("logspace", "linspace")
 MAX_POINTS = 100_000
 
 
+#: the scheme of :func:`case_key`; records of another scheme are refused (sweep.store)
+KEY_SCHEME = 2
+
+
 def case_key(case: Case, solver: str) -> str:
-    """Key of a resolved case: hash of the case, solver and package version."""
-    text = f"{case.fingerprint()}|{solver}|vecontact {__version__}"
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    """Key of a resolved case: :func:`vecontact.case.fingerprint` of the case as
+    ``solver`` reads it, salted with the package version (scheme :data:`KEY_SCHEME`)."""
+    return fingerprint(case, solver, salt=f"vecontact {__version__}")
 
 
 @dataclass(frozen=True)

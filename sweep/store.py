@@ -122,7 +122,14 @@ class SweepStore:
         return self.records_dir / f"{key}.json"
 
     def load_records(self) -> dict[str, dict[str, Any]]:
-        """All readable records by key; unreadable ones are logged and ignored."""
+        """All readable records by key; unreadable ones are logged and ignored.
+
+        Records keyed by another :data:`sweep.spec.KEY_SCHEME` (an older
+        vecontact's case keys, which name no point of this sweep) are a
+        CaseError: rerunning them silently would duplicate the cases.
+        """
+        from sweep.spec import KEY_SCHEME
+
         records: dict[str, dict[str, Any]] = {}
         if not self.records_dir.is_dir():
             return records
@@ -134,6 +141,12 @@ class SweepStore:
             except (OSError, ValueError) as exc:
                 log.warning("ignoring unreadable record %s (%s); the case will run again", path, exc)
                 continue
+            if rec.get("key_scheme", 1) != KEY_SCHEME:
+                raise CaseError("--out", f"{self.out} holds records of an older vecontact "
+                                f"({rec.get('vecontact_version', 'unknown version')}, case key "
+                                f"scheme {rec.get('key_scheme', 1)}, this one writes "
+                                f"{KEY_SCHEME}): their keys name no case of this sweep; "
+                                "write into a new --out folder")
             records[path.stem] = rec
         return records
 
@@ -149,8 +162,11 @@ class SweepStore:
         solver
             Solver name.
         """
+        from sweep.spec import KEY_SCHEME
+
         record: dict[str, Any] = {
             "key": point.key,
+            "key_scheme": KEY_SCHEME,
             "index": point.index,
             "status": outcome.status,
             "solver": solver,

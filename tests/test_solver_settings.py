@@ -201,3 +201,40 @@ def test_case_and_sweep_dry_run_refuse_it_with_exit_2(command, field, capsys, tm
     assert main(command) == 2
     err = capsys.readouterr().err
     assert field in err and len(err.strip().splitlines()) == 1
+
+
+# -- one fingerprint ----------------------------------------------------------
+def test_the_cache_and_sweep_keys_are_the_fingerprint_without_ignored_sections():
+    from compare.runner import _key
+    from sweep.spec import case_key
+    from vecontact.case import fingerprint
+
+    case = default_case()
+    fem_only = case.with_overrides({"fem.poisson": 0.25})
+    half_only = case.with_overrides({"numerics.step_tol": 1e-11})
+    assert fingerprint(case) == case.fingerprint() != fem_only.fingerprint()
+    # a solver's key ignores exactly the sections its registry entry ignores
+    assert case_key(fem_only, "halfspace") == case_key(case, "halfspace")
+    assert _key("halfspace", fem_only) == _key("halfspace", case)
+    assert case_key(half_only, "fem") == case_key(case, "fem")
+    assert case_key(half_only, "halfspace") != case_key(case, "halfspace")
+    assert case_key(fem_only, "fem") != case_key(case, "fem")
+    assert _key("fem", half_only) == _key("fem", case) != _key("halfspace", case)
+
+
+def test_an_old_sweep_store_is_refused_with_a_clear_message(tmp_path):
+    import json
+
+    from sweep.spec import KEY_SCHEME
+    from sweep.store import SweepStore
+
+    store = SweepStore(tmp_path)
+    store.records_dir.mkdir(parents=True)
+    record = {"key": "0123456789abcdef", "status": "ok", "vecontact_version": "0.1.0"}
+    (store.records_dir / "0123456789abcdef.json").write_text(json.dumps(record))
+    with pytest.raises(CaseError, match="older vecontact.*new --out folder") as info:
+        store.load_records()
+    assert info.value.field == "--out"
+    record["key_scheme"] = KEY_SCHEME  # a record of this scheme is read
+    (store.records_dir / "0123456789abcdef.json").write_text(json.dumps(record))
+    assert list(store.load_records()) == ["0123456789abcdef"]

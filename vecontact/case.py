@@ -49,6 +49,7 @@ __all__ = [
     "Geometry",
     "Material",
     "default_case",
+    "fingerprint",
     "load_case",
 ]
 
@@ -531,12 +532,35 @@ class Case:
         return Case.from_dict(d)
 
     def fingerprint(self) -> str:
-        """Stable hash of the resolved case (for caching and sweeps)."""
-        import hashlib
-        import json
+        """Stable hash of the whole resolved case (:func:`fingerprint`)."""
+        return fingerprint(self)
 
-        text = json.dumps(self.to_dict(), sort_keys=True, default=float)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+def fingerprint(case: Case, solver: str | None = None, *, salt: str = "",
+                length: int = 16) -> str:
+    """The one hash of a resolved case: hex digits of SHA-256 of its JSON form.
+
+    Without ``solver`` and ``salt``: the whole :meth:`Case.to_dict`
+    (:meth:`Case.fingerprint`). With ``solver``: the case as that solver
+    reads it, without the sections its registry entry ignores, so that
+    cases differing only there share the hash (the compare run cache, the
+    sweep store's case keys); ``salt`` (e.g. the package version) is
+    hashed with it.
+    """
+    import hashlib
+    import json
+
+    d = case.to_dict()
+    text = json.dumps(d, sort_keys=True, default=float) if solver is None else ""
+    if solver is not None:
+        from vecontact.solvers import get
+
+        for section in get(solver).ignores:
+            d.pop(section, None)
+        text = json.dumps(d, sort_keys=True, default=float) + f"|{solver}"
+    if salt:
+        text += f"|{salt}"
+    return hashlib.sha256(text.encode()).hexdigest()[:length]
 
 
 def _read_settings(d: dict) -> tuple[tuple[str, Any], ...]:
