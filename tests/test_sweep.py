@@ -35,11 +35,12 @@ numerics.step_tol = 2e-11
 forces.hamaker = [1e-20, 1e-19]
 drive.speed = [1e-6, 1e-5]
 """
-#: a point the solver rejects at run time (grid too coarse for the case)
+#: a point the solver fails at run time (one Newton iteration cannot converge); a
+#: grid too coarse for the case is refused when the sweep is loaded (test_solver_settings)
 FAILING = """
 [[cases]]
 forces.hamaker = 1e-20
-numerics.dr = 5e-8
+numerics.max_iterations = 1
 """
 
 
@@ -82,7 +83,8 @@ def test_serial_sweep_writes_one_row_per_case_and_each_case_folder(serial_run):
     assert [int(r["index"]) for r in rows] == list(range(5))
     assert [r["key"] for r in rows] == [p.key for p in spec.points]
     header = list(rows[0])
-    for col in ("forces.hamaker", "drive.speed", "numerics.dr", "status", *METRICS, "wall_time_s", "error"):
+    for col in ("forces.hamaker", "drive.speed", "numerics.max_iterations", "status", *METRICS,
+                "wall_time_s", "error"):
         assert col in header
     for r in rows[:4]:
         assert r["status"] == "ok" and r["error"] == ""
@@ -109,11 +111,11 @@ def test_parquet_table_matches_csv(serial_run):
 def test_a_failing_case_is_a_row_with_its_error_and_the_sweep_goes_on(serial_run):
     _, _, out = serial_run
     row = _rows(out)[4]
-    assert row["status"] == "failed" and row["error_type"] == "CaseError"
-    assert "numerics.dr" in row["error"] and "must resolve the interaction zone" in row["error"]
+    assert row["status"] == "failed" and row["error_type"] == "SolverError"
+    assert "no convergence in 1 iterations" in row["error"]
     assert row["case_dir"] == "" and row["pull_off_force_N"] == ""
     record = json.loads((out / "records" / f"{row['key']}.json").read_text())
-    assert record["case"]["numerics"]["dr"] == 5e-8  # the full case, to reproduce it
+    assert record["case"]["numerics"]["max_iterations"] == 1  # the full case, to reproduce it
 
 
 def test_rerun_skips_finished_cases_and_reruns_failed_on_request(serial_run, tmp_path):
