@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
@@ -137,6 +137,13 @@ class Model:
     GT: np.ndarray | None = None
     #: edge-following grids: radius (ell) of the band-centre node (rho = 1)
     band_centre: float = 0.0
+    # derived in __post_init__ (declared, not given): the inner loop's fused arrays
+    #: area weights of the nodes then the tail quadrature points (in ell^2)
+    weights_all: np.ndarray = field(init=False, repr=False, compare=False)
+    #: undeformed gap minus h0, ``r^2 / 2``, at the nodes then the tail points (in z0)
+    undeformed_all: np.ndarray = field(init=False, repr=False, compare=False)
+    #: far-field decay ``u(s) = u_N r_N / s`` of the deformation beyond the grid
+    tail_decay: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # fused operators for the inner loop: nodes then tail quadrature points
@@ -145,7 +152,6 @@ class Model:
         object.__setattr__(self, "weights_all", np.concatenate((self.weights, self.w_tail)))
         object.__setattr__(self, "undeformed_all",
                            0.5 * np.concatenate((self.r**2, self.s_tail**2)))
-        #: far-field decay u(s) = u_N r_N / s of the deformation beyond the grid
         object.__setattr__(self, "tail_decay", self.r[-1] / self.s_tail)
 
     @property

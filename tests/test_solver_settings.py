@@ -238,3 +238,24 @@ def test_an_old_sweep_store_is_refused_with_a_clear_message(tmp_path):
     record["key_scheme"] = KEY_SCHEME  # a record of this scheme is read
     (store.records_dir / "0123456789abcdef.json").write_text(json.dumps(record))
     assert list(store.load_records()) == ["0123456789abcdef"]
+
+
+def test_the_half_space_model_has_only_declared_attributes():
+    from halfspace.model import Model, build_model
+
+    model = build_model(default_case())
+    declared = {f.name for f in dataclasses.fields(Model)}
+    assert set(vars(model)) == declared
+    scaled = model.scaled(2.0)  # derived arrays follow the stretched grid
+    assert set(vars(scaled)) == declared
+    assert scaled.undeformed_all[-1] == 4.0 * model.undeformed_all[-1]
+
+
+def test_meshes_depends_on_nothing_of_the_fem():
+    # the FEM owns the mesh settings ([fem] -> MeshSpec); meshes only builds meshes
+    code = ("import sys, meshes, meshes.graded, meshes.io, meshes.quality; "
+            "print(sorted(m for m in sys.modules if m == 'fem' or m.startswith('fem.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True)
+    assert out.stdout.strip() == "[]"
+    assert not (ROOT / "meshes" / "cli.py").exists()
