@@ -22,6 +22,7 @@ from threadpoolctl import threadpool_limits
 from halfspace.edge_grid import transfer
 from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, unit_law
 from halfspace.model import Model, build_grid, profile_radii
+from halfspace.settings import validate
 from halfspace.static import static_path, with_levels
 from halfspace.viscoelastic import ViscoelasticStepper
 from vecontact.case import Case
@@ -238,7 +239,12 @@ def solve(case: Case, *, progress: Callable[[float], None] | None = None) -> Res
     ------
     vecontact.errors.SolverError
         When a step cannot be solved: says where in the drive and why.
+    vecontact.errors.CaseError
+        For settings this solver refuses for the case (the checks of
+        :func:`halfspace.settings.validate`, also run when a case is loaded
+        for this solver).
     """
+    validate(case)
     try:
         return _solve(case, progress)
     except NewtonFailure as exc:  # a path without its own context: still say what failed

@@ -13,6 +13,8 @@ from __future__ import annotations
 from typing import Any
 
 from vecontact.errors import CaseError
+from vecontact.solvers import SOLVERS, by_section
+from vecontact.validate import deprecated, settings_from_dict
 
 __all__ = ["carry_over", "complete_settings", "new_name", "read_settings", "settings_class"]
 
@@ -24,14 +26,11 @@ def read_settings(d: dict) -> tuple[tuple[str, Any], ...]:
     "key"}``) is carried over when this section does not give it, with a
     deprecation message naming the new key.
     """
-    from vecontact.solvers import SOLVERS
-    from vecontact.validate import deprecated, settings_from_dict
-
     out = []
     for entry in SOLVERS.values():
         cls = entry.settings_class()
-        own = dict(d.get(entry.section, {})) if isinstance(d.get(entry.section), dict) \
-            else d.get(entry.section, {})
+        raw = d.get(entry.section, {})
+        own = dict(raw) if isinstance(raw, dict) else raw  # a non-table is refused below
         for source, key in getattr(cls, "INHERITS", {}).items():
             section, _, name = source.partition(".")
             other = d.get(section)
@@ -44,17 +43,14 @@ def read_settings(d: dict) -> tuple[tuple[str, Any], ...]:
     return tuple(out)
 
 
-def settings_class(section: str):
-    from vecontact.solvers import by_section
-
+def settings_class(section: str) -> type | None:
+    """The settings dataclass of a solver's section (None for a core section)."""
     entry = by_section().get(section)
     return entry.settings_class() if entry is not None else None
 
 
 def new_name(section: str, name: str) -> str:
     """The current name of a (possibly renamed) key of a solver section."""
-    from vecontact.validate import deprecated
-
     new = getattr(settings_class(section), "RENAMED", {}).get(name)
     if new is None:
         return name
@@ -64,9 +60,6 @@ def new_name(section: str, name: str) -> str:
 
 def carry_over(d: dict, overrides: dict[str, Any]) -> None:
     """An override of a key another section inherits (``INHERITS``) sets it there too."""
-    from vecontact.solvers import SOLVERS
-    from vecontact.validate import deprecated
-
     for entry in SOLVERS.values():
         for source, key in getattr(entry.settings_class(), "INHERITS", {}).items():
             target = f"{entry.section}.{key}"
@@ -79,8 +72,6 @@ def carry_over(d: dict, overrides: dict[str, Any]) -> None:
 
 def complete_settings(given: Any) -> tuple[tuple[str, Any], ...]:
     """``given`` in registry order, each missing section at its defaults."""
-    from vecontact.solvers import SOLVERS
-
     given = dict(given)
     out = []
     for entry in SOLVERS.values():
