@@ -28,7 +28,7 @@ Solve = Callable[..., Result]
 def ignored_sections(solver: str) -> tuple[str, ...]:
     """Case sections that ``solver`` never reads (from its registry entry)."""
     entry = SOLVERS.get(solver)
-    return entry.ignores if entry is not None else ()
+    return entry.ignored() if entry is not None else ()
 
 
 def load_solver(name: str) -> Solve:

@@ -94,7 +94,10 @@ def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> C
         # least one level on the path). Levels at half the travel forced extra step ends that
         # biased the SLS round trip (E_0 5x high), so the coarse step control is not meant to
         # be cut at arbitrary points.
-        overrides["numerics.profile_spacing"] = float(np.max(np.abs(drive.h0 + h0_offset)))
+        spacing = float(np.max(np.abs(drive.h0 + h0_offset)))
+        # the FEM's key too: the fit runs the half space only, so the deprecated carry-over
+        # of numerics.profile_spacing to [fem] has nothing to keep
+        overrides.update({"numerics.profile_spacing": spacing, "fem.profile_spacing": spacing})
     return case.with_overrides(overrides)
 
 

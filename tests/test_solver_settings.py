@@ -46,7 +46,7 @@ def test_every_solver_section_is_a_case_section_with_its_own_settings():
     assert get("halfspace").settings_class() is Numerics
     assert get("fem").settings_class() is FemSettings
     # compare shares runs over the sections a solver ignores: the other solver's
-    assert get("halfspace").ignores == ("fem",) and get("fem").ignores == ("numerics",)
+    assert get("halfspace").ignored() == ("fem",) and get("fem").ignored() == ("numerics",)
 
 
 def test_a_registered_solver_gets_its_section_in_the_case(monkeypatch):
@@ -63,6 +63,11 @@ def test_a_registered_solver_gets_its_section_in_the_case(monkeypatch):
                                                     section="toy", settings="toy_settings:Toy"))
     case = default_case().with_overrides({"toy.order": 2})
     assert case.toy == Toy(order=2) and case.to_dict()["toy"] == {"order": 2}
+    # the existing solvers ignore the new section: their fingerprints do not move
+    assert get("halfspace").ignored() == ("fem", "toy")
+    from vecontact.case import fingerprint
+
+    assert fingerprint(case, "halfspace") == fingerprint(default_case(), "halfspace")
     with pytest.raises(CaseError) as info:
         default_case().with_overrides({"toy.degree": 2})
     assert info.value.field == "toy.degree"

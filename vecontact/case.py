@@ -280,7 +280,7 @@ def fingerprint(case: Case, solver: str | None = None, *, salt: str = "",
     if solver is not None:
         from vecontact.solvers import get
 
-        for section in get(solver).ignores:
+        for section in get(solver).ignored():
             d.pop(section, None)
         text = json.dumps(d, sort_keys=True, default=float) + f"|{solver}"
     if salt:

@@ -30,9 +30,10 @@ Rules for implementers (what every solver receives, returns and raises):
 3. **Input.** ``solve(case, *, progress=None) -> Result`` receives the
    resolved, validated :class:`~vecontact.case.Case` (SI) and reads its
    own settings as ``case.<section>`` (e.g. ``case.numerics``). It reads
-   no other solver's section: those are listed in ``SolverEntry.ignores``
-   so that runs differing only there are shared (the compare cache).
-   It never mutates the case.
+   no other solver's section: :meth:`SolverEntry.ignored` lists those
+   (and any core section named in ``SolverEntry.ignores``), so that runs
+   differing only there share one fingerprint (the compare cache, the
+   sweep store). It never mutates the case.
 4. **Output.** It returns a :class:`~vecontact.result.Result` (SI, one
    schema for every solver) with ``solver`` set to its registry name,
    ``method`` to the method it ran, and its diagnostics in ``settings``.
@@ -96,7 +97,8 @@ class SolverEntry:
     validate
         ``"module:function"`` of the whole-case checks, or None.
     ignores
-        Case sections that the solver never reads.
+        Core case sections that the solver never reads, besides the other
+        solvers' sections (:meth:`ignored`).
     requires
         ``(import name, distribution name)`` of the third-party packages
         that ``module`` needs, checked to name a missing one.
@@ -109,6 +111,11 @@ class SolverEntry:
     validate: str | None = None
     ignores: tuple[str, ...] = ()
     requires: tuple[tuple[str, str], ...] = ()
+
+    def ignored(self) -> tuple[str, ...]:
+        """Every case section this solver never reads: the other solvers' and ``ignores``."""
+        others = tuple(e.section for e in SOLVERS.values() if e.section != self.section)
+        return others + tuple(s for s in self.ignores if s not in others)
 
     def settings_class(self) -> type:
         return _resolve(self.settings)
@@ -152,12 +159,11 @@ SOLVERS: dict[str, SolverEntry] = {
     "halfspace": SolverEntry(
         name="halfspace", module="halfspace.solver", section="numerics",
         settings="halfspace.settings:Numerics", validate="halfspace.settings:validate",
-        ignores=("fem",),
     ),
     "fem": SolverEntry(
         name="fem", module="fem.solver", section="fem",
         settings="fem.settings:FemSettings", validate="fem.settings:validate",
-        ignores=("numerics",), requires=(("skfem", "scikit-fem"), ("meshio", "meshio")),
+        requires=(("skfem", "scikit-fem"), ("meshio", "meshio")),
     ),
 }
 
