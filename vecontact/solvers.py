@@ -19,14 +19,20 @@ Rules for implementers (what every solver receives, returns and raises):
 2. **Validation at load.** The dataclass checks its fields and their
    combinations in ``__post_init__``. Checks that need the whole case
    (the material, the drive, the geometry) are the function
-   ``SolverEntry.validate``, ``validate(case) -> None``, called when the
-   case is built. Both raise :class:`~vecontact.errors.CaseError` naming
-   the dotted field (``"fem.fine_radius"``). Whatever ``solve`` would
-   refuse for its settings, these refuse first: a case that loads runs.
+   ``SolverEntry.validate``, ``validate(case) -> None``, run when the
+   case is loaded for that solver (:meth:`vecontact.case.Case.check`,
+   ``load_case(..., solver=)``: ``vecontact case --solver``, ``run``,
+   ``fem``, ``mesh``, every sweep point, :func:`run_case`) and again by
+   ``solve``; not for every case built, since one solver's limits (a
+   mesh, a grid) must not refuse a case meant for the other. Both raise
+   :class:`~vecontact.errors.CaseError` naming the dotted field
+   (``"fem.fine_radius"``). Whatever ``solve`` would refuse for its
+   settings, these refuse first: a case that loads for a solver runs.
    A renamed key stays accepted: the dataclass lists it in its class
-   attribute ``RENAMED = {old_key: new_key}`` and reading the section
-   (:func:`vecontact.validate.settings_from_dict`) says once that it is
-   deprecated, naming the new key (:func:`vecontact.validate.deprecated`).
+   attribute ``RENAMED = {old_key: new_key}`` (a key taken over from
+   another section in ``INHERITS = {"section.key": key}``) and reading
+   the section says once that it is deprecated, naming the new key
+   (:func:`vecontact.validate.deprecated`).
 3. **Input.** ``solve(case, *, progress=None) -> Result`` receives the
    resolved, validated :class:`~vecontact.case.Case` (SI) and reads its
    own settings as ``case.<section>`` (e.g. ``case.numerics``). It reads
@@ -49,8 +55,10 @@ Rules for implementers (what every solver receives, returns and raises):
    :class:`SolverUnavailable` (a SolverError naming the package).
 7. **Registration.** Add a :class:`SolverEntry` to :data:`SOLVERS`
    (here, or :func:`register` at run time for a plug-in). The case then
-   accepts its section, ``vecontact case`` prints it, and ``compare``,
-   ``sweep`` and ``fit`` offer the solver by name.
+   accepts its section, ``vecontact case`` prints and checks it,
+   ``sweep --solver`` and :func:`run_case` offer the solver by name, and
+   ``compare`` (its run cache) and ``fit`` (its forward model) load
+   their solvers from here.
 """
 
 from __future__ import annotations
