@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 
 def landmarks(case: Case, extra_h0: tuple[float, ...] = ()) -> np.ndarray:
     """Corner times plus the times where h0 crosses profile (and extra) levels."""
-    return case.drive.level_times(case.numerics.profile_spacing, extra=extra_h0, corners=True)
+    return case.drive.level_times(case.fem.profile_spacing, extra=extra_h0, corners=True)
 
 
 class _Row(NamedTuple):
@@ -146,7 +146,7 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
                         max_iterations=fem.max_iterations, local_gap=fem.local_gap,
                         far_tol=fem.far_tol * z0)
-    drive, spacing = case.drive, case.numerics.profile_spacing
+    drive, spacing = case.drive, case.fem.profile_spacing
     marks = landmarks(case, extra_h0)
     rec = _Recorder(model, system, z0)
     state, info = _relaxed_start(system, float(marks[0]), float(drive.h0(marks[0])))

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
@@ -39,6 +39,7 @@ __all__ = [
     "Model",
     "build_grid",
     "build_model",
+    "check_grid",
     "check_cost",
     "cost_estimate",
     "edge_grid_spec",
@@ -136,6 +137,13 @@ class Model:
     GT: np.ndarray | None = None
     #: edge-following grids: radius (ell) of the band-centre node (rho = 1)
     band_centre: float = 0.0
+    # derived in __post_init__ (declared, not given): the inner loop's fused arrays
+    #: area weights of the nodes then the tail quadrature points (in ell^2)
+    weights_all: np.ndarray = field(init=False, repr=False, compare=False)
+    #: undeformed gap minus h0, ``r^2 / 2``, at the nodes then the tail points (in z0)
+    undeformed_all: np.ndarray = field(init=False, repr=False, compare=False)
+    #: far-field decay ``u(s) = u_N r_N / s`` of the deformation beyond the grid
+    tail_decay: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # fused operators for the inner loop: nodes then tail quadrature points
@@ -144,7 +152,6 @@ class Model:
         object.__setattr__(self, "weights_all", np.concatenate((self.weights, self.w_tail)))
         object.__setattr__(self, "undeformed_all",
                            0.5 * np.concatenate((self.r**2, self.s_tail**2)))
-        #: far-field decay u(s) = u_N r_N / s of the deformation beyond the grid
         object.__setattr__(self, "tail_decay", self.r[-1] / self.s_tail)
 
     @property
@@ -314,11 +321,7 @@ def _fixed_nodes(case: Case) -> tuple[np.ndarray, int]:
         n_points = num.n_points if num.n_points is not None else 300
         if order == 2 and n_points % 2 == 0:
             n_points += 1  # quadratic elements need an odd node count
-        if num.r_max is not None or num.r_fine is not None:
-            raise CaseError("numerics.r_max", "a uniform grid is set by dr and n_points only")
-    else:
-        if num.n_points is not None:
-            raise CaseError("numerics.n_points", "is for grid = 'uniform'; a graded grid uses dr")
+    else:  # n_points with a graded grid is refused by Numerics
         r_fine_auto, r_max_auto = _default_extent(case)
         r_fine = num.r_fine if num.r_fine is not None else r_fine_auto
         r_max = num.r_max if num.r_max is not None else max(r_max_auto, r_fine)
@@ -338,6 +341,33 @@ def _fixed_nodes(case: Case) -> tuple[np.ndarray, int]:
                             growth=num.growth)
     check_cost(len(nodes), "numerics.n_points" if uniform else "numerics.dr")
     return nodes, order
+
+
+def check_grid(case: Case) -> None:
+    """Refuse, at load time, a grid that the solver would refuse (CaseError).
+
+    Runs the solver's own choice of grid for the case's method (the
+    proxy drive of a constrained case, the published grid of picard, no
+    grid for cda, whose grid is fixed) up to the nodes, without the
+    operators: cheap enough for every case that is loaded.
+    """
+    num = case.numerics
+    if case.is_constrained:
+        if num.method != "newton":
+            raise CaseError("numerics.method", f"{num.method!r} drives h0 only; a "
+                            "[cantilever] or a load drive needs 'newton'")
+        from halfspace.constraint import grid_case
+
+        _fixed_nodes(grid_case(case))
+    elif num.method == "picard":
+        from halfspace.picard import picard_case
+
+        _fixed_nodes(picard_case(case))
+    elif num.method == "newton":
+        if uses_edge_grid(case):
+            edge_grid_spec(case)
+        else:
+            _fixed_nodes(case)
 
 
 def uses_edge_grid(case: Case) -> bool:

@@ -27,7 +27,6 @@ resolved and validated before anything runs: a bad key or value is a
 from __future__ import annotations
 
 import difflib
-import hashlib
 import itertools
 import math
 import tomllib
@@ -38,9 +37,9 @@ from typing import Any
 import numpy as np
 
 from vecontact import __version__
-from vecontact.case import Case, load_case
+from vecontact.case import Case, fingerprint, load_case
 from vecontact.errors import CaseError
-from vecontact.run import SOLVERS
+from vecontact.solvers import SOLVERS
 
 __all__ = [
     "DEFAULT_SWEEP_TOML",
@@ -83,10 +82,14 @@ RANGE_FORMS = ("logspace", "linspace")
 MAX_POINTS = 100_000
 
 
+#: the scheme of :func:`case_key`; records of another scheme are refused (sweep.store)
+KEY_SCHEME = 2
+
+
 def case_key(case: Case, solver: str) -> str:
-    """Key of a resolved case: hash of the case, solver and package version."""
-    text = f"{case.fingerprint()}|{solver}|vecontact {__version__}"
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    """Key of a resolved case: :func:`vecontact.case.fingerprint` of the case as
+    ``solver`` reads it, salted with the package version (scheme :data:`KEY_SCHEME`)."""
+    return fingerprint(case, solver, salt=f"vecontact {__version__}")
 
 
 @dataclass(frozen=True)
@@ -205,9 +208,11 @@ def _grid_values(key: str, value: Any) -> tuple[Any, ...]:
     return tuple(value)
 
 
-def _resolve(base: Case, common: dict[str, Any], overrides: dict[str, Any], index: int) -> Case:
+def _resolve(base: Case, common: dict[str, Any], overrides: dict[str, Any], index: int,
+             solver: str) -> Case:
+    """The case of one point, with the whole-case checks of ``solver``."""
     try:
-        return base.with_overrides({**common, **overrides})
+        return base.with_overrides({**common, **overrides}).check(solver)
     except (CaseError, TypeError, ValueError) as exc:
         where = " ".join(f"{k}={_short(v)}" for k, v in overrides.items()) or "the base case"
         field_, message = (exc.field, exc.message) if isinstance(exc, CaseError) else ("sweep", str(exc))
@@ -278,7 +283,7 @@ def parse_sweep(
 
     points, seen = [], {}
     for i, overrides in enumerate(combos):
-        case = _resolve(base, common, overrides, i)
+        case = _resolve(base, common, overrides, i, solver)
         key = case_key(case, solver)
         if key in seen:
             raise CaseError(

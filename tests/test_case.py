@@ -10,18 +10,19 @@ import tomllib
 import numpy as np
 import pytest
 
+from fem.settings import FemSettings
+from halfspace.settings import Numerics
 from vecontact.case import (
     DEFAULT_CASE_TOML,
     Case,
     CreepTerm,
-    FemSettings,
     Geometry,
     Material,
-    Numerics,
     default_case,
     load_case,
 )
 from vecontact.errors import CaseError
+from vecontact.solvers import SOLVERS
 
 
 def base() -> dict:
@@ -602,11 +603,12 @@ def test_the_readme_case_example_is_the_default_case():
     section = (top / "README.md").read_text().split("## A case", 1)[1]
     block = section.split("```toml\n", 1)[1].split("```", 1)[0]
     assert Case.from_dict(tomllib.loads(block)) == default_case()
-    # every numerics and fem key is documented on its solver's page
-    for settings, page in ((Numerics, "halfspace.md"), (FemSettings, "fem.md")):
-        text = (top / "docs" / page).read_text()
-        for key in (f.name for f in dataclasses.fields(settings)):
-            assert f"`{key}`" in text, (page, key)
+    # every key of every solver's section is documented on that solver's page
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    for name, entry in SOLVERS.items():
+        text = (docs / f"{name}.md").read_text()
+        for key in (f.name for f in dataclasses.fields(entry.settings_class())):
+            assert f"`{key}`" in text, (name, key)
 
 
 @pytest.mark.parametrize("value", [[1], {"a": 1}, None, 3])
