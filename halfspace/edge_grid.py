@@ -147,25 +147,32 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     return out
 
 
-def aligned(ev, model: Model, band_width: float) -> np.ndarray:
+def aligned(ev, model: Model, band_width: float, follow: bool = True) -> np.ndarray:
     """The deformation of ``ev`` at the points of ``model`` that correspond.
 
-    Near the band centre a point corresponds at the same offset from the
-    centre (the edge does not move), inside the contact at the same
-    ``r / centre`` (the axis stays put), and far outside at the same r:
-    the shift ``(c_ev - c) w(r)`` with ``w = r / c`` inside and
+    In contact (``follow``) the frame follows the contact edge: ``ev``'s
+    measured edge (:func:`contact_edge`) corresponds to the band centre of
+    ``model`` (where the step puts the edge it predicts). Near the edge a
+    point corresponds at the same offset from it, inside the contact at
+    the same ``r / edge`` (the axis stays put), and far outside at the
+    same r: the shift ``(a_ev - c) w(r)`` with ``w = r / c`` inside and
     ``1 / (1 + (r - c) / band_width)`` outside. Step predictors and error
-    estimates compare states in this frame: in the purely stretched frame
-    the far field moves by ``rho`` times the centre's step-to-step jitter,
-    which no step size reduces.
+    estimates compare states in this frame, where the fields near a
+    moving edge change smoothly in time. It must use the measured edge,
+    not the band centre of ``ev``'s grid: where a step landed its edge
+    off the centre, the centre's frame is off by that miss, an error
+    ``u' (a - c)`` that no step size reduces. Before contact
+    (``follow = False``: the band sits on the neck of a bulge whose shape
+    is a function of r) the points correspond at the same r.
     """
     if ev.model is model:
         return ev.u
-    c, c_ev, r = model.band_centre, ev.model.band_centre, model.r
-    if c <= 0 or c_ev <= 0:
+    c, r = model.band_centre, model.r
+    a_ev = contact_edge(ev) if follow else 0.0
+    if a_ev <= 0 or c <= 0:
         return transfer(ev.u, ev.model.r, r)
     w = np.where(r <= c, r / c, 1.0 / (1.0 + np.maximum(r - c, 0.0) / band_width))
-    return transfer(ev.u, ev.model.r, r + (c_ev - c) * w)
+    return transfer(ev.u, ev.model.r, r + (a_ev - c) * w)
 
 
 def contact_edge(ev) -> float:

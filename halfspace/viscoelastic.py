@@ -291,19 +291,20 @@ class ViscoelasticStepper:
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
             model = self._grid_for_step(state, edges, t_new)
-            if model is not state.ev.model:
-                state = self.moved(state, model)
-                self.stats["n_grid_moves"] += 1
-            # predictor and step error in the frame of the moving grid that
-            # follows the edge (halfspace.edge_grid.aligned)
+            # the step starts from the state moved onto that grid (lab frame:
+            # material fields at the same r); predictor and step error compare
+            # the states each on its own grid, in the frame that follows the
+            # edge (halfspace.edge_grid.aligned)
+            start = self.moved(state, model)
             recent = past + [(state.t, state.ev)]
-            width = self._band_width(model)
-            guess, linear = _predict([(t, aligned(e, model, width)) for t, e in recent], t_new)
-            if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
-                guess = state.ev.u  # extrapolation would close the gap: start from here
+            width, follow = self._band_width(model), contact_edge(state.ev) > 0
+            guess, linear = _predict([(t, aligned(e, model, width, follow)) for t, e in recent],
+                                     t_new)
+            if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * start.ev.gap):
+                guess = start.ev.u  # extrapolation would close the gap: start from here
             jumped = False
             try:
-                problem, coeffs, ev, info = self.solve_step(state, dt, h0_new, guess, cache)
+                problem, coeffs, ev, info = self.solve_step(start, dt, h0_new, guess, cache)
             except NewtonFailure as exc:
                 self.stats["n_failed_newton"] += 1
                 if dt * rate > 1e-6 and self.fixed_dh0 is None:
@@ -311,7 +312,7 @@ class ViscoelasticStepper:
                     self.stats["n_rejected"] += 1
                     continue
                 try:
-                    problem, coeffs, ev, info = self._jump(state, dt, h0_new)
+                    problem, coeffs, ev, info = self._jump(start, dt, h0_new)
                     jumped = True
                     cache.lu = None
                 except NewtonFailure as exc2:
@@ -342,11 +343,12 @@ class ViscoelasticStepper:
                 self.stats["n_rejected"] += 1
                 dt *= max(0.2, 0.9 * math.sqrt(tol / err))
                 continue
-            new_state = self._advance(state, coeffs, ev, t_new)
+            new_state = self._advance(start, coeffs, ev, t_new)
+            self.stats["n_grid_moves"] += start is not state
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             restart = at_corner or jumped
-            past = [] if restart else (past + [(state.t, state.ev)])[-2:]
+            past = [] if restart else recent[-2:]
             edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
             state = new_state
             if progress is not None:
