@@ -41,8 +41,8 @@ from scipy.interpolate import CubicSpline
 
 from halfspace.model import Model
 
-__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned", "contact_edge",
-           "feature_radius", "reference_nodes", "transfer"]
+__all__ = ["BAND", "DRIFT", "EDGE_HISTORY", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned",
+           "contact_edge", "feature_radius", "predict_edge", "reference_nodes", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
 BAND = 24
@@ -173,6 +173,36 @@ def aligned(ev, model: Model, band_width: float, follow: bool = True) -> np.ndar
         return transfer(ev.u, ev.model.r, r)
     w = np.where(r <= c, r / c, 1.0 / (1.0 + np.maximum(r - c, 0.0) / band_width))
     return transfer(ev.u, ev.model.r, r + (a_ev - c) * w)
+
+
+#: past contact radii the edge predictor extrapolates (2: linear in time; a
+#: quadratic overshoots where the contact spreads fast and decelerates, right
+#: after a jump in)
+EDGE_HISTORY = 2
+
+
+def predict_edge(edges: list[tuple[float, float]], t: float) -> float:
+    """The contact radius at time ``t`` extrapolated from ``(t_i, a_i)``.
+
+    The polynomial through the last ``EDGE_HISTORY`` points with distinct
+    increasing times (a constant from one point). The step puts the band
+    centre there; a miss by more than ``DRIFT`` fine spacings forces a
+    retry on a re-centred grid.
+    """
+    pts: list[tuple[float, float]] = []
+    for ti, ai in reversed(edges):
+        if (not pts or ti < pts[0][0]) and ai > 0:
+            pts.insert(0, (ti, ai))
+        if len(pts) == EDGE_HISTORY:
+            break
+    value = 0.0
+    for i, (ti, ai) in enumerate(pts):
+        weight = 1.0
+        for j, (tj, _) in enumerate(pts):
+            if j != i:
+                weight *= (t - tj) / (ti - tj)
+        value += weight * ai
+    return value
 
 
 def contact_edge(ev) -> float:

@@ -35,9 +35,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from halfspace.continuation import land, trace
-from halfspace.edge_grid import DRIFT, FixedGrid, aligned, contact_edge, transfer
+from halfspace.edge_grid import (
+    DRIFT,
+    EDGE_HISTORY,
+    FixedGrid,
+    aligned,
+    contact_edge,
+    predict_edge,
+    transfer,
+)
+from halfspace.edge_path import land_pinned, trace_in_radius
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 from halfspace.model import Model
+from halfspace.static import A_SWITCH
 from vecontact.errors import SolverError
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
@@ -121,6 +131,7 @@ class ViscoelasticStepper:
         if self.grid is None:
             self.grid = FixedGrid(self.model)
         self.stats["n_grid_moves"] = 0
+        self.stats["n_edge_misses"] = 0
 
     @property
     def c_inf(self) -> float:
@@ -194,19 +205,30 @@ class ViscoelasticStepper:
             raise NewtonFailure("converged to an unstable equilibrium")
         return problem, coeffs, ev, info
 
-    def _band_width(self, model) -> float:
-        """Half-width (ell) of the fine band of a model of the moving grid."""
+    def _frame_width(self, model) -> float:
+        """Width (ell) over which the step's frame follows the edge outward.
+
+        The band centre (the contact radius): the crack-like opening outside
+        the edge varies on the scale of the contact, ``u ~ sqrt(r - a)``
+        out to ``r - a ~ a``, so the frame translates with the edge that far
+        (``w = a / r``, the mirror of the interior's ``r / a``); a frame that
+        returns to the lab within the fine band (24 fine spacings) sees that
+        opening sweep past and holds the step at ~ the edge-zone width per
+        step at mu ~ 59 (measured: 3513 steps instead of 883 on the
+        approach of case 3 at E_inf = 1e7).
+        """
         if self.grid.kind != "edge":
             return 1.0
-        return self.grid.spec.band * self.grid.spec.fine * model.kernel_scale
+        return model.band_centre
 
     def _grid_for_step(self, state: _State, edges: list[tuple[float, float]], t_new: float):
         """The grid of the next step: the moving grid follows the predicted edge.
 
-        In contact the band centre is put at the edge extrapolated linearly
-        in time from the last two steps (so the edge stays at the same rho
-        from step to step and the fields vary smoothly there); before
-        contact the neck rule of :meth:`MovingGrid.model_for`.
+        In contact the band centre is put at the edge extrapolated in time
+        from the last steps (:func:`halfspace.edge_grid.predict_edge`; so
+        the edge stays at the same rho from step to step and the fields
+        vary smoothly there); before contact the neck rule of
+        :meth:`MovingGrid.model_for`.
         """
         grid = self.grid
         if grid.kind != "edge":
@@ -214,10 +236,7 @@ class ViscoelasticStepper:
         a_now = contact_edge(state.ev)
         if a_now <= 0:
             return grid.model_for(state.ev)
-        a_pred = a_now
-        if len(edges) >= 2 and edges[-1][0] > edges[-2][0]:
-            (t1, a1), (t2, a2) = edges[-2], edges[-1]
-            a_pred = a2 + (a2 - a1) * (t_new - t2) / (t2 - t1)
+        a_pred = predict_edge(edges, t_new) if edges else a_now
         target = max(a_pred, grid.min_scale)
         if target == state.ev.model.band_centre:
             return state.ev.model
@@ -235,17 +254,45 @@ class ViscoelasticStepper:
             return point.stable and (point.h0 - h0_next) * sense >= 0
 
         moving = self.grid if self.grid.kind == "edge" else None
-        points = trace(problem, start, sense, passed, ds=0.02, ds_max=0.5,
-                       dh0_max=abs(h0_next - state.ev.h0) + 0.5, du_max=0.5,
-                       tol=self.newton_tol, grid=moving)
-        ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
-                        max_iter=self.max_iter)
+        into_contact = moving is not None and sense < 0 and contact_edge(state.ev) == 0
+
+        def passed_or_contact(point) -> bool:
+            return passed(point) or contact_edge(point.ev) >= A_SWITCH * moving.min_scale
+
+        points = trace(problem, start, sense, passed_or_contact if into_contact else passed,
+                       ds=0.02, ds_max=0.5, dh0_max=abs(h0_next - state.ev.h0) + 0.5,
+                       du_max=0.5, tol=self.newton_tol, grid=moving)
         self.stats["n_continuation_jumps"] += 1
+        if into_contact and not passed(points[-1]):
+            ev, info = self._spread(problem, points[-1].ev, passed, h0_next)
+        else:
+            ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
+                            max_iter=self.max_iter)
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
             state = self.moved(state, ev.model)
             problem, coeffs, ev, info = self.solve_step(state, dt, h0_next, ev.u)
         return problem, coeffs, ev, info
+
+    def _spread(self, problem: StepProblem, touched: Evaluation, passed, h0_next: float):
+        """Jump into contact, on from first touch: the contact spreading.
+
+        On the edge-following grid the arclength trace would remesh at
+        every point while the edge runs across the contact (for a soft
+        body from ~0 to microns within the jump); as for the static curve
+        (:mod:`halfspace.edge_path`) the rest is traced in the contact
+        radius with the edge pinned on the band-centre node, landed on
+        ``h0_next`` by regula falsi on pinned solves, and solved there at
+        fixed h0 from that guess.
+        """
+        grid, tol = self.grid, self.newton_tol
+        points = trace_in_radius(problem, grid, touched, contact_edge(touched), passed,
+                                 dh0_max=0.5, dforce_max=np.inf, force_scale=1.0, tol=tol,
+                                 max_iter=self.max_iter)
+        landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0_next, tol=tol,
+                             max_iter=self.max_iter)
+        return newton(problem.moved(landed.model), landed.u, h0_next, tol=tol,
+                      max_iter=self.max_iter)
 
     def run(
         self,
@@ -274,6 +321,7 @@ class ViscoelasticStepper:
         dt = (self.fixed_dh0 or 0.02) / rate if rate > 0 else t_end * 1e-4
         past: list[tuple] = []  # (t, state) since the last corner
         edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
+        hint: list[tuple[float, float]] = []  # (t_new, edge) of a retry after an edge miss
         misses = 0  # retries of this step because the edge left the band centre
         k_break = 0
         cache = FactorCache()
@@ -290,14 +338,14 @@ class ViscoelasticStepper:
                 dt = t_break - state.t  # land on the break, no sliver before it
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
-            model = self._grid_for_step(state, edges, t_new)
+            model = self._grid_for_step(state, edges + hint, t_new)
             # the step starts from the state moved onto that grid (lab frame:
             # material fields at the same r); predictor and step error compare
             # the states each on its own grid, in the frame that follows the
             # edge (halfspace.edge_grid.aligned)
             start = self.moved(state, model)
             recent = past + [(state.t, state.ev)]
-            width, follow = self._band_width(model), contact_edge(state.ev) > 0
+            width, follow = self._frame_width(model), contact_edge(state.ev) > 0
             guess, linear = _predict([(t, aligned(e, model, width, follow)) for t, e in recent],
                                      t_new)
             if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * start.ev.gap):
@@ -328,8 +376,9 @@ class ViscoelasticStepper:
                         DRIFT * fine):
                     # the edge left the band centre: redo the step on a grid at it
                     self.stats["n_rejected"] += 1
+                    self.stats["n_edge_misses"] += 1
                     misses += 1
-                    edges = [(state.t, contact_edge(state.ev)), (t_new, a_new)]
+                    hint = [(t_new, a_new)]
                     continue
             misses = 0
             self.stats["n_newton"] += info["iterations"]
@@ -349,7 +398,8 @@ class ViscoelasticStepper:
             at_corner = bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             restart = at_corner or jumped
             past = [] if restart else recent[-2:]
-            edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
+            edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-EDGE_HISTORY:]
+            hint = []
             state = new_state
             if progress is not None:
                 progress(state.t / t_end)
