@@ -54,6 +54,10 @@ __all__ = ["StepRecord", "ViscoelasticStepper"]
 
 log = logging.getLogger(__name__)
 
+#: smallest drive step (z0) the controller shrinks to (below it a failing
+#: Newton jumps by continuation, and a large error estimate is accepted)
+MIN_DH0 = 1e-6
+
 
 def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
     out = np.zeros_like(us[0])
@@ -355,7 +359,7 @@ class ViscoelasticStepper:
                 problem, coeffs, ev, info = self.solve_step(start, dt, h0_new, guess, cache)
             except NewtonFailure as exc:
                 self.stats["n_failed_newton"] += 1
-                if dt * rate > 1e-6 and self.fixed_dh0 is None:
+                if dt * rate > MIN_DH0 and self.fixed_dh0 is None:
                     dt *= 0.25
                     self.stats["n_rejected"] += 1
                     continue
@@ -384,11 +388,15 @@ class ViscoelasticStepper:
             self.stats["n_newton"] += info["iterations"]
             # relative to the deformation while it is below z0 (precontact bulges)
             tol = self.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
-            if jumped or ev.model is not model:
-                linear = None  # a jump restarts the extrapolation (and may change grid)
+            if jumped or ev.model is not model or model.GT is not state.ev.model.GT:
+                # a jump restarts the extrapolation (and may change grid); so
+                # does a new rung of reference operators: the states differ
+                # there by the change of discretization, which no step reduces
+                linear = None
             err = float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
             adaptive = self.fixed_dh0 is None
-            if adaptive and linear is not None and not jumped and err > 4 * tol:
+            if (adaptive and linear is not None and not jumped and err > 4 * tol
+                    and dt * rate > MIN_DH0):
                 self.stats["n_rejected"] += 1
                 dt *= max(0.2, 0.9 * math.sqrt(tol / err))
                 continue

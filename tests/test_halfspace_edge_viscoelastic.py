@@ -1,0 +1,74 @@
+"""Viscoelastic stepping on the edge-following grid: step convergence.
+
+Case 3 of docs/model.md §8 with E_0 = 10 E_inf at E_inf = 1e8 Pa (Tabor
+mu ~ 12.7, where the default grid is the edge grid) on a short loop 4 ->
+-2 -> 4 nm at 1 um/s: the pull-off under refinement of ``step_tol``.
+"""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+import halfspace
+from halfspace.edge_grid import predict_edge
+from vecontact.case import default_case
+from vecontact.observables import pull_off_force
+
+
+@functools.cache
+def short_loop(step_tol):
+    case = default_case().with_overrides({
+        "material.E_inf": 1e8, "material.E_0": 1e9, "numerics.grid": "edge",
+        "drive.start": 4e-9, "drive.turn": -2e-9, "numerics.step_tol": step_tol})
+    return halfspace.solve(case)
+
+
+def test_pull_off_converges_with_the_step_tolerance():
+    """Pull-off at step_tol = 16, 4, 1 pm: the differences shrink, order > 0.5.
+
+    The error estimate is ~ dt^2 (the co-moving frame's extrapolation
+    error), so each level halves the steps. Measured: 347.746, 346.983,
+    346.670 nN (175, 292, 543 steps); fixed steps of 0.004 nm (3000 steps)
+    give 346.470 nN. Differences 0.763 and 0.313 nN: observed order 0.64 in
+    step_tol (1.3 in dt): below 2 because the jump in and the edge misses
+    are located to a step. The bounds leave room for the order (> 0.5 in
+    step_tol, i.e. convergent faster than sqrt) and require the default
+    (4 pm) within 0.3 % of the fine-step value, the target of issue 9 being
+    0.5 %.
+    """
+    values = [pull_off_force(short_loop(tol)) for tol in (16e-12, 4e-12, 1e-12)]
+    d1, d2 = values[0] - values[1], values[1] - values[2]
+    assert d1 * d2 > 0 and abs(d2) < abs(d1)
+    order = math.log(abs(d1 / d2)) / math.log(4.0)
+    assert order > 0.5
+    # Richardson extrapolation with the observed order: the default's error
+    limit = values[2] - d2 / (abs(d1 / d2) - 1)
+    assert abs(values[1] - limit) < 3e-3 * abs(limit)
+    steps = [len(short_loop(tol)) for tol in (16e-12, 4e-12, 1e-12)]
+    assert steps[0] < steps[1] < steps[2]
+
+
+def test_steps_follow_the_edge_not_the_edge_zone():
+    """The step is not tied to the edge-zone width: the edge moves many
+    fine spacings per step (measured: up to ~200 on the approach).
+
+    With the step error taken in a frame that does not follow the measured
+    edge, the estimate saw ``u' da`` and held the edge to a few fine
+    spacings per step (4878 steps for the full loop of case 3 instead of
+    ~490).
+    """
+    res = short_loop(4e-12)
+    a = res.contact_radius
+    fine = res.settings["dr_min_m"]
+    moving = (a[1:] > 0) & (a[:-1] > 0)
+    assert np.abs(np.diff(a))[moving].max() > 30 * fine
+
+
+def test_edge_predictor_is_linear_extrapolation():
+    """Linear in time through the last two contact radii (a = 0 skipped);
+    a retry's hint at the step's end time is reproduced exactly."""
+    assert predict_edge([(0.0, 0.0), (1.0, 2.0), (2.0, 3.0)], 3.0) == pytest.approx(4.0)
+    assert predict_edge([(1.0, 2.0), (2.0, 3.0), (2.5, 3.2)], 2.5) == pytest.approx(3.2)
+    assert predict_edge([(1.0, 2.0)], 5.0) == 2.0
