@@ -42,7 +42,7 @@ from scipy.interpolate import CubicSpline
 from halfspace.model import Model
 
 __all__ = ["BAND", "DRIFT", "EDGE_HISTORY", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned",
-           "contact_edge", "feature_radius", "predict_edge", "reference_nodes", "transfer"]
+           "contact_edge", "feature_radius", "jkr_like_guess", "predict_edge", "reference_nodes", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
 BAND = 24
@@ -203,6 +203,19 @@ def predict_edge(edges: list[tuple[float, float]], t: float) -> float:
                 weight *= (t - tj) / (ti - tj)
         value += weight * ai
     return value
+
+
+def jkr_like_guess(r: np.ndarray, a: float, h0: float) -> np.ndarray:
+    """A deformation (z0) with contact out to ``a`` (ell) at drive ``h0`` (z0).
+
+    Inside, the gap is 1 z0 (``u = h0 + r^2/2 - 1``); outside, that edge
+    value decays like a flat punch's ``(2/pi) arcsin(a/r)``, so the gap
+    grows monotonically from 1 z0. A starting guess for a pinned-edge
+    solve, not a solution.
+    """
+    u_edge = h0 + 0.5 * a * a - 1.0
+    outside = (2 / np.pi) * np.arcsin(np.minimum(1.0, a / np.maximum(r, 1e-300)))
+    return np.where(r < a, h0 + 0.5 * r * r - 1.0, u_edge * outside)
 
 
 def contact_edge(ev) -> float:

@@ -41,12 +41,13 @@ from halfspace.edge_grid import (
     FixedGrid,
     aligned,
     contact_edge,
+    jkr_like_guess,
     predict_edge,
     transfer,
 )
 from halfspace.edge_path import land_pinned, trace_in_radius
 from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
-from halfspace.model import Model
+from halfspace.model import Model, jkr_contact_radius
 from halfspace.static import A_SWITCH
 from vecontact.errors import SolverError
 
@@ -154,6 +155,14 @@ class ViscoelasticStepper:
             try:
                 ev, _ = newton(problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter)
             except NewtonFailure as exc:
+                if self.grid.kind == "edge" and u is None:
+                    try:
+                        ev = self._relaxed_in_contact(h0)
+                    except NewtonFailure as exc2:
+                        raise SolverError(
+                            f"no relaxed equilibrium at the start of the drive ({exc}; in "
+                            f"contact: {exc2})", t=0.0, h0=h0 * self.model.z0) from None
+                    return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
                 raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
                                   t=0.0, h0=h0 * self.model.z0) from None
             new = self.grid.model_for(ev)
@@ -161,6 +170,42 @@ class ViscoelasticStepper:
                 break
             u, model = transfer(ev.u, model.r, new.r), new
         return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
+
+    def _relaxed_in_contact(self, h0: float) -> Evaluation:
+        """The relaxed equilibrium at ``h0`` for a drive that starts in contact.
+
+        A soft body (Tabor mu >~ 100) is in contact at its relaxed modulus
+        already at the start of the drive (its bulge reaches ~ mu z0), and
+        Newton from the undeformed state does not get there. From the JKR
+        contact of the relaxed modulus at ``delta = -h0``, the contact
+        curve is traced in the contact radius (edge pinned,
+        :mod:`halfspace.edge_path`) from 0.7 of that radius (on the stable
+        branch, above the fold of ``delta(a)``) until it passes ``h0``,
+        landed there and solved at fixed h0.
+        """
+        grid, tol, model = self.grid, self.newton_tol, self.grid.model
+        case, z0, ell = model.case, model.z0, model.ell
+        R, w, E = case.radius, case.work_of_adhesion, case.material.E_inf
+        a_fold = (math.pi * w * R**2 / E) ** (1 / 3)  # d delta / d a = 0 (E* = E / 2)
+        a_jkr = jkr_contact_radius(-h0 * z0, R, w, E)
+        if a_jkr <= 1.05 * a_fold:
+            raise NewtonFailure("the JKR contact of the relaxed modulus does not reach this h0")
+        a0 = max(0.7 * a_jkr, 1.05 * a_fold)
+        delta0 = a0**2 / R - math.sqrt(4 * math.pi * w * a0 / E)
+        a0, h0_guess = a0 / ell, -delta0 / z0
+        start_model = grid.at_edge(a0)
+        problem = StepProblem(start_model, self.c_inf, np.zeros(start_model.n))
+        guess = jkr_like_guess(start_model.r, a0, h0_guess)
+        points = trace_in_radius(problem, grid, problem.evaluate(guess, h0_guess), a0,
+                                 lambda point: point.stable and point.h0 <= h0, dh0_max=4.0,
+                                 dforce_max=np.inf, force_scale=1.0, tol=tol,
+                                 max_iter=self.max_iter)
+        landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0, tol=tol,
+                             max_iter=self.max_iter)
+        ev, _ = newton(problem.moved(landed.model), landed.u, h0, tol=tol,
+                       max_iter=self.max_iter)
+        grid.model = ev.model
+        return ev
 
     def _problem(self, state: _State, dt: float) -> tuple[StepProblem, tuple]:
         model = state.ev.model
