@@ -25,28 +25,31 @@ def short_loop(step_tol):
     return halfspace.solve(case)
 
 
+TOLERANCES = (4e-12, 1e-12, 2.5e-13)  # m: the default and two refinements by 4
+
+
 def test_pull_off_converges_with_the_step_tolerance():
-    """Pull-off at step_tol = 16, 4, 1 pm: the differences shrink, order > 0.5.
+    """Pull-off at step_tol = 4, 1, 0.25 pm: second order in the step.
 
     The error estimate is ~ dt^2 (the co-moving frame's extrapolation
-    error), so each level halves the steps. Measured: 347.746, 346.983,
-    346.670 nN (175, 292, 543 steps); fixed steps of 0.004 nm (3000 steps)
-    give 346.470 nN. Differences 0.763 and 0.313 nN: observed order 0.64 in
-    step_tol (1.3 in dt): below 2 because the jump in and the edge misses
-    are located to a step. The bounds leave room for the order (> 0.5 in
-    step_tol, i.e. convergent faster than sqrt) and require the default
-    (4 pm) within 0.3 % of the fine-step value, the target of issue 9 being
-    0.5 %.
+    error), so each level halves the steps. Measured: 347.0696, 346.6254,
+    346.4988 nN (297, 552, 1071 steps); differences 0.444 and 0.127 nN,
+    observed order 0.91 in step_tol (1.8 in dt, the integrator's 2);
+    fixed steps of 0.004 nm (3000 steps) give 346.470 nN. At the coarser
+    16 pm the ratio is 1.4 (pre-asymptotic: edge misses and the jump in
+    are located to a step), so the test starts at the default. Bounds:
+    order > 0.6 in step_tol (room for the pre-asymptotic mix), and the
+    default within 0.3 % of the Richardson limit (measured 0.18 %; issue
+    9 asks 0.5 % of a 4x refined run).
     """
-    values = [pull_off_force(short_loop(tol)) for tol in (16e-12, 4e-12, 1e-12)]
+    values = [pull_off_force(short_loop(tol)) for tol in TOLERANCES]
     d1, d2 = values[0] - values[1], values[1] - values[2]
     assert d1 * d2 > 0 and abs(d2) < abs(d1)
-    order = math.log(abs(d1 / d2)) / math.log(4.0)
-    assert order > 0.5
-    # Richardson extrapolation with the observed order: the default's error
-    limit = values[2] - d2 / (abs(d1 / d2) - 1)
-    assert abs(values[1] - limit) < 3e-3 * abs(limit)
-    steps = [len(short_loop(tol)) for tol in (16e-12, 4e-12, 1e-12)]
+    ratio = abs(d1 / d2)
+    assert math.log(ratio) / math.log(4.0) > 0.6
+    limit = values[2] - d2 / (ratio - 1)
+    assert abs(values[0] - limit) < 3e-3 * abs(limit)
+    steps = [len(short_loop(tol)) for tol in TOLERANCES]
     assert steps[0] < steps[1] < steps[2]
 
 
@@ -59,7 +62,7 @@ def test_steps_follow_the_edge_not_the_edge_zone():
     spacings per step (4878 steps for the full loop of case 3 instead of
     ~490).
     """
-    res = short_loop(4e-12)
+    res = short_loop(TOLERANCES[0])
     a = res.contact_radius
     fine = res.settings["dr_min_m"]
     moving = (a[1:] > 0) & (a[:-1] > 0)
