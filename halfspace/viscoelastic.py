@@ -23,6 +23,19 @@ Newton solution and the linear extrapolation of the two previous steps,
 kept near ``step_tol * clip(max|u| / z0, 0.01, 1)`` (so that it is
 relative to the deformation while the surfaces only bulge); steps never cross drive corners or the h0 levels
 at which profiles are saved.
+
+On the edge-following grid the states are compared in a frame that
+follows the measured contact edge (:func:`halfspace.edge_grid.aligned`):
+each past state on its own grid, its edge mapped onto the edge the step
+predicts. There the fields near the edge change smoothly in time and the
+estimate is ``~ dt^2 d2u/dt2`` of the shape that moves with the edge, so
+the step is set by how fast that shape changes, not by how far the edge
+moves relative to its adhesive zone (the edge moves tens of fine
+spacings per step). What it bounds: the deformation's second difference
+in that frame, ``<= 4 step_tol`` per step; the force and contact radius
+converge at second order in the step (measured on case 3 at mu ~ 12.7,
+tests/test_halfspace_edge_viscoelastic.py). A change of reference rung
+restarts the estimate (the states differ there by the discretization).
 """
 
 from __future__ import annotations

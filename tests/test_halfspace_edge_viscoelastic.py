@@ -55,7 +55,7 @@ def test_pull_off_converges_with_the_step_tolerance():
 
 def test_steps_follow_the_edge_not_the_edge_zone():
     """The step is not tied to the edge-zone width: the edge moves many
-    fine spacings per step (measured: up to ~200 on the approach).
+    fine spacings per step (measured: up to 110, median 28).
 
     With the step error taken in a frame that does not follow the measured
     edge, the estimate saw ``u' da`` and held the edge to a few fine
