@@ -32,9 +32,9 @@ estimate is ``~ dt^2 d2u/dt2`` of the shape that moves with the edge, so
 the step is set by how fast that shape changes, not by how far the edge
 moves relative to its adhesive zone (the edge moves tens of fine
 spacings per step). What it bounds: the deformation's second difference
-in that frame, ``<= 4 step_tol`` per step; the force and contact radius
-converge at second order in the step (measured on case 3 at mu ~ 12.7,
-tests/test_halfspace_edge_viscoelastic.py). A change of reference rung
+in that frame, ``<= 4 step_tol`` per step; the pull-off converges at
+about second order in the step (order 0.91 in step_tol, measured on case
+3 at mu ~ 12.7 in tests/test_halfspace_edge_viscoelastic.py). A change of reference rung
 restarts the estimate (the states differ there by the discretization).
 """
 
