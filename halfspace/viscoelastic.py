@@ -316,20 +316,29 @@ class ViscoelasticStepper:
             return point.stable and (point.h0 - h0_next) * sense >= 0
 
         moving = self.grid if self.grid.kind == "edge" else None
-        into_contact = moving is not None and sense < 0 and contact_edge(state.ev) == 0
+        pushing = moving is not None and sense < 0
+        into_contact = pushing and contact_edge(state.ev) == 0
 
         def passed_or_contact(point) -> bool:
             return passed(point) or contact_edge(point.ev) >= A_SWITCH * moving.min_scale
 
-        points = trace(problem, start, sense, passed_or_contact if into_contact else passed,
-                       ds=0.02, ds_max=0.5, dh0_max=abs(h0_next - state.ev.h0) + 0.5,
-                       du_max=0.5, tol=self.newton_tol, grid=moving)
         self.stats["n_continuation_jumps"] += 1
-        if into_contact and not passed(points[-1]):
-            ev, info = self._spread(problem, points[-1].ev, passed, h0_next)
-        else:
-            ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
-                            max_iter=self.max_iter)
+        if pushing and not into_contact:
+            # in contact and pushing in: the contact spreads (a step too long
+            # for Newton right after a jump in, with fixed drive steps)
+            try:
+                ev, info = self._spread(problem, start, passed, h0_next)
+            except NewtonFailure:
+                pushing = False
+        if not pushing or into_contact:
+            points = trace(problem, start, sense, passed_or_contact if into_contact else passed,
+                           ds=0.02, ds_max=0.5, dh0_max=abs(h0_next - state.ev.h0) + 0.5,
+                           du_max=0.5, tol=self.newton_tol, grid=moving)
+            if into_contact and not passed(points[-1]):
+                ev, info = self._spread(problem, points[-1].ev, passed, h0_next)
+            else:
+                ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
+                                max_iter=self.max_iter)
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
             state = self.moved(state, ev.model)
