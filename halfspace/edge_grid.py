@@ -41,8 +41,8 @@ from scipy.interpolate import CubicSpline
 
 from halfspace.model import Model
 
-__all__ = ["BAND", "DRIFT", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned", "contact_edge",
-           "feature_radius", "reference_nodes", "transfer"]
+__all__ = ["BAND", "DRIFT", "EDGE_HISTORY", "EdgeGridSpec", "FixedGrid", "MovingGrid", "aligned",
+           "contact_edge", "feature_radius", "jkr_like_guess", "predict_edge", "reference_nodes", "transfer"]
 
 #: nodes at the finest spacing on each side of the edge
 BAND = 24
@@ -147,25 +147,75 @@ def transfer(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray) -> np.nda
     return out
 
 
-def aligned(ev, model: Model, band_width: float) -> np.ndarray:
+def aligned(ev, model: Model, band_width: float, follow: bool = True) -> np.ndarray:
     """The deformation of ``ev`` at the points of ``model`` that correspond.
 
-    Near the band centre a point corresponds at the same offset from the
-    centre (the edge does not move), inside the contact at the same
-    ``r / centre`` (the axis stays put), and far outside at the same r:
-    the shift ``(c_ev - c) w(r)`` with ``w = r / c`` inside and
+    In contact (``follow``) the frame follows the contact edge: ``ev``'s
+    measured edge (:func:`contact_edge`) corresponds to the band centre of
+    ``model`` (where the step puts the edge it predicts). Near the edge a
+    point corresponds at the same offset from it, inside the contact at
+    the same ``r / edge`` (the axis stays put), and far outside at the
+    same r: the shift ``(a_ev - c) w(r)`` with ``w = r / c`` inside and
     ``1 / (1 + (r - c) / band_width)`` outside. Step predictors and error
-    estimates compare states in this frame: in the purely stretched frame
-    the far field moves by ``rho`` times the centre's step-to-step jitter,
-    which no step size reduces.
+    estimates compare states in this frame, where the fields near a
+    moving edge change smoothly in time. It must use the measured edge,
+    not the band centre of ``ev``'s grid: where a step landed its edge
+    off the centre, the centre's frame is off by that miss, an error
+    ``u' (a - c)`` that no step size reduces. Before contact
+    (``follow = False``: the band sits on the neck of a bulge whose shape
+    is a function of r) the points correspond at the same r.
     """
     if ev.model is model:
         return ev.u
-    c, c_ev, r = model.band_centre, ev.model.band_centre, model.r
-    if c <= 0 or c_ev <= 0:
+    c, r = model.band_centre, model.r
+    a_ev = contact_edge(ev) if follow else 0.0
+    if a_ev <= 0 or c <= 0:
         return transfer(ev.u, ev.model.r, r)
     w = np.where(r <= c, r / c, 1.0 / (1.0 + np.maximum(r - c, 0.0) / band_width))
-    return transfer(ev.u, ev.model.r, r + (c_ev - c) * w)
+    return transfer(ev.u, ev.model.r, r + (a_ev - c) * w)
+
+
+#: past contact radii the edge predictor extrapolates (2: linear in time; a
+#: quadratic overshoots where the contact spreads fast and decelerates, right
+#: after a jump in)
+EDGE_HISTORY = 2
+
+
+def predict_edge(edges: list[tuple[float, float]], t: float) -> float:
+    """The contact radius at time ``t`` extrapolated from ``(t_i, a_i)``.
+
+    The polynomial through the last ``EDGE_HISTORY`` points with distinct
+    increasing times (a constant from one point). The step puts the band
+    centre there; a miss by more than ``DRIFT`` fine spacings forces a
+    retry on a re-centred grid.
+    """
+    pts: list[tuple[float, float]] = []
+    for ti, ai in reversed(edges):
+        if (not pts or ti < pts[0][0]) and ai > 0:
+            pts.insert(0, (ti, ai))
+        if len(pts) == EDGE_HISTORY:
+            break
+    value = 0.0
+    for i, (ti, ai) in enumerate(pts):
+        weight = 1.0
+        for j, (tj, _) in enumerate(pts):
+            if j != i:
+                weight *= (t - tj) / (ti - tj)
+        value += weight * ai
+    return value
+
+
+def jkr_like_guess(r: np.ndarray, a: float, h0: float) -> np.ndarray:
+    """A deformation (z0) with contact out to ``a`` (ell) at drive ``h0`` (z0).
+
+    Inside, the gap is 1 z0 (``u = h0 + r^2/2 - 1``); outside, that edge
+    value decays like a flat punch's ``(2/pi) arcsin(a/r)``, so the gap
+    grows monotonically from 1 z0. A starting guess for a pinned-edge
+    solve, not a solution.
+    """
+    u_edge = h0 + 0.5 * a * a - 1.0
+    outside = (2 / np.pi) * np.arcsin(np.minimum(1.0, a / np.maximum(r, 1e-300)))
+    return np.where(r < a, h0 + 0.5 * r * r - 1.0, u_edge * outside)
 
 
 def contact_edge(ev) -> float:

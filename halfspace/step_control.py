@@ -22,9 +22,11 @@ REJECT_FACTOR = 4.0
 #: first drive step (z0) when no fixed step is set
 FIRST_DH0 = 0.02
 #: after a failed Newton solve the step shrinks by this factor while it
-#: moves h0 by more than MIN_FAILED_DH0 (z0); below that it is a jump
+#: moves h0 by more than MIN_DH0 (z0)
 FAILURE_SHRINK = 0.25
-MIN_FAILED_DH0 = 1e-6
+#: smallest drive step (z0) the controller shrinks to: below it a failing
+#: Newton jumps by continuation, and a large error estimate is accepted
+MIN_DH0 = 1e-6
 
 
 @dataclass
@@ -36,6 +38,7 @@ class StepStats:
     n_continuation_jumps: int = 0  #: folds crossed by continuation
     n_failed_newton: int = 0  #: step solves that failed
     n_grid_moves: int = 0  #: states moved to another grid (edge grid)
+    n_edge_misses: int = 0  #: steps redone because the edge left the band centre
     n_factorizations: int = 0  #: LU factorizations of the step Jacobian
 
     def as_dict(self) -> dict:
@@ -89,14 +92,15 @@ class StepControl:
     def after_failure(self, rate: float) -> bool:
         """A failed step solve: shrink the step; False when too small to
         shrink (or fixed), so that the fold is crossed by a jump instead."""
-        if self.dt * rate > MIN_FAILED_DH0 and self.adaptive:
+        if self.dt * rate > MIN_DH0 and self.adaptive:
             self.dt *= FAILURE_SHRINK
             return True
         return False
 
-    def too_large(self, err: float, tol: float) -> bool:
-        """Whether an adaptive step with error ``err`` must be redone."""
-        return self.adaptive and err > REJECT_FACTOR * tol
+    def too_large(self, err: float, tol: float, rate: float) -> bool:
+        """Whether an adaptive step with error ``err`` must be redone (not once
+        it moves h0 by less than MIN_DH0 at the drive rate ``rate``)."""
+        return self.adaptive and err > REJECT_FACTOR * tol and self.dt * rate > MIN_DH0
 
     def reject(self, err: float, tol: float) -> None:
         """Shrink the step after an error ``err`` above the tolerance."""

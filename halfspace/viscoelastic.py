@@ -24,20 +24,45 @@ kept near ``step_tol * clip(max|u| / z0, 0.01, 1)`` (so that it is
 relative to the deformation while the surfaces only bulge); steps never cross drive corners or the h0 levels
 at which profiles are saved. The step size is set by
 :class:`halfspace.step_control.StepControl`.
+
+On the edge-following grid the states are compared in a frame that
+follows the measured contact edge (:func:`halfspace.edge_grid.aligned`):
+each past state on its own grid, its edge mapped onto the edge the step
+predicts. There the fields near the edge change smoothly in time and the
+estimate is ``~ dt^2 d2u/dt2`` of the shape that moves with the edge, so
+the step is set by how fast that shape changes, not by how far the edge
+moves relative to its adhesive zone (the edge moves tens of fine
+spacings per step). What it bounds: the deformation's second difference
+in that frame, ``<= 4 step_tol`` per step; the pull-off converges at
+about second order in the step (order 0.91 in step_tol, measured on case
+3 at mu ~ 12.7 in tests/test_halfspace_edge_viscoelastic.py). A change of reference rung
+restarts the estimate (the states differ there by the discretization).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from halfspace.continuation import land, trace
-from halfspace.edge_grid import DRIFT, FixedGrid, aligned, contact_edge, transfer
+from halfspace.edge_grid import (
+    DRIFT,
+    EDGE_HISTORY,
+    FixedGrid,
+    aligned,
+    contact_edge,
+    jkr_like_guess,
+    predict_edge,
+    transfer,
+)
+from halfspace.edge_path import land_pinned, trace_in_radius
 from halfspace.equilibrium import Evaluation, FactorCache, StepProblem, newton
-from halfspace.model import Model
+from halfspace.model import Model, jkr_contact_radius
+from halfspace.static import A_SWITCH
 from halfspace.step_control import StepControl, StepStats
 from vecontact.errors import NewtonFailure, SolverError
 
@@ -140,6 +165,14 @@ class ViscoelasticStepper:
             try:
                 ev, _ = newton(problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter)
             except NewtonFailure as exc:
+                if self.grid.kind == "edge" and u is None:
+                    try:
+                        ev = self._relaxed_in_contact(h0)
+                    except NewtonFailure as exc2:
+                        raise SolverError(
+                            f"no relaxed equilibrium at the start of the drive ({exc}; in "
+                            f"contact: {exc2})", t=0.0, h0=h0 * self.model.z0) from None
+                    return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
                 raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
                                   t=0.0, h0=h0 * self.model.z0) from None
             new = self.grid.model_for(ev)
@@ -147,6 +180,42 @@ class ViscoelasticStepper:
                 break
             u, model = transfer(ev.u, model.r, new.r), new
         return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
+
+    def _relaxed_in_contact(self, h0: float) -> Evaluation:
+        """The relaxed equilibrium at ``h0`` for a drive that starts in contact.
+
+        A soft body (Tabor mu >~ 100) is in contact at its relaxed modulus
+        already at the start of the drive (its bulge reaches ~ mu z0), and
+        Newton from the undeformed state does not get there. From the JKR
+        contact of the relaxed modulus at ``delta = -h0``, the contact
+        curve is traced in the contact radius (edge pinned,
+        :mod:`halfspace.edge_path`) from 0.7 of that radius (on the stable
+        branch, above the fold of ``delta(a)``) until it passes ``h0``,
+        landed there and solved at fixed h0.
+        """
+        grid, tol, model = self.grid, self.newton_tol, self.grid.model
+        case, z0, ell = model.case, model.z0, model.ell
+        R, w, E = case.radius, case.work_of_adhesion, case.material.E_inf
+        a_fold = (math.pi * w * R**2 / E) ** (1 / 3)  # d delta / d a = 0 (E* = E / 2)
+        a_jkr = jkr_contact_radius(-h0 * z0, R, w, E)
+        if a_jkr <= 1.05 * a_fold:
+            raise NewtonFailure("the JKR contact of the relaxed modulus does not reach this h0")
+        a0 = max(0.7 * a_jkr, 1.05 * a_fold)
+        delta0 = a0**2 / R - math.sqrt(4 * math.pi * w * a0 / E)
+        a0, h0_guess = a0 / ell, -delta0 / z0
+        start_model = grid.at_edge(a0)
+        problem = StepProblem(start_model, self.c_inf, np.zeros(start_model.n))
+        guess = jkr_like_guess(start_model.r, a0, h0_guess)
+        points = trace_in_radius(problem, grid, problem.evaluate(guess, h0_guess), a0,
+                                 lambda point: point.stable and point.h0 <= h0, dh0_max=4.0,
+                                 dforce_max=np.inf, force_scale=1.0, tol=tol,
+                                 max_iter=self.max_iter)
+        landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0, tol=tol,
+                             max_iter=self.max_iter)
+        ev, _ = newton(problem.moved(landed.model), landed.u, h0, tol=tol,
+                       max_iter=self.max_iter)
+        grid.model = ev.model
+        return ev
 
     def _problem(self, state: _State, dt: float) -> tuple[StepProblem, tuple]:
         model = state.ev.model
@@ -195,19 +264,30 @@ class ViscoelasticStepper:
             raise NewtonFailure("converged to an unstable equilibrium")
         return problem, coeffs, ev, info
 
-    def _band_width(self, model) -> float:
-        """Half-width (ell) of the fine band of a model of the moving grid."""
+    def _frame_width(self, model) -> float:
+        """Width (ell) over which the step's frame follows the edge outward.
+
+        The band centre (the contact radius): the crack-like opening outside
+        the edge varies on the scale of the contact, ``u ~ sqrt(r - a)``
+        out to ``r - a ~ a``, so the frame translates with the edge that far
+        (``w = a / r``, the mirror of the interior's ``r / a``); a frame that
+        returns to the lab within the fine band (24 fine spacings) sees that
+        opening sweep past and holds the step at ~ the edge-zone width per
+        step at mu ~ 59 (measured: 3513 steps instead of 883 on the
+        approach of case 3 at E_inf = 1e7).
+        """
         if self.grid.kind != "edge":
             return 1.0
-        return self.grid.spec.band * self.grid.spec.fine * model.kernel_scale
+        return model.band_centre
 
     def _grid_for_step(self, state: _State, edges: list[tuple[float, float]], t_new: float):
         """The grid of the next step: the moving grid follows the predicted edge.
 
-        In contact the band centre is put at the edge extrapolated linearly
-        in time from the last two steps (so the edge stays at the same rho
-        from step to step and the fields vary smoothly there); before
-        contact the neck rule of :meth:`MovingGrid.model_for`.
+        In contact the band centre is put at the edge extrapolated in time
+        from the last steps (:func:`halfspace.edge_grid.predict_edge`; so
+        the edge stays at the same rho from step to step and the fields
+        vary smoothly there); before contact the neck rule of
+        :meth:`MovingGrid.model_for`.
         """
         grid = self.grid
         if grid.kind != "edge":
@@ -215,10 +295,7 @@ class ViscoelasticStepper:
         a_now = contact_edge(state.ev)
         if a_now <= 0:
             return grid.model_for(state.ev)
-        a_pred = a_now
-        if len(edges) >= 2 and edges[-1][0] > edges[-2][0]:
-            (t1, a1), (t2, a2) = edges[-2], edges[-1]
-            a_pred = a2 + (a2 - a1) * (t_new - t2) / (t2 - t1)
+        a_pred = predict_edge(edges, t_new) if edges else a_now
         target = max(a_pred, grid.min_scale)
         if target == state.ev.model.band_centre:
             return state.ev.model
@@ -236,30 +313,70 @@ class ViscoelasticStepper:
             return point.stable and (point.h0 - h0_next) * sense >= 0
 
         moving = self.grid if self.grid.kind == "edge" else None
-        points = trace(problem, start, sense, passed, ds=0.02, ds_max=0.5,
-                       dh0_max=abs(h0_next - state.ev.h0) + 0.5, du_max=0.5,
-                       tol=self.newton_tol, grid=moving)
-        ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
-                        max_iter=self.max_iter)
+        pushing = moving is not None and sense < 0
+        into_contact = pushing and contact_edge(state.ev) == 0
+
+        def passed_or_contact(point) -> bool:
+            return passed(point) or contact_edge(point.ev) >= A_SWITCH * moving.min_scale
+
+        if pushing and not into_contact:
+            # in contact and pushing in: the contact spreads (a step too long
+            # for Newton right after a jump in, with fixed drive steps)
+            try:
+                ev, info = self._spread(problem, start, passed, h0_next)
+            except NewtonFailure:
+                pushing = False
+        if not pushing or into_contact:
+            points = trace(problem, start, sense, passed_or_contact if into_contact else passed,
+                           ds=0.02, ds_max=0.5, dh0_max=abs(h0_next - state.ev.h0) + 0.5,
+                           du_max=0.5, tol=self.newton_tol, grid=moving)
+            if into_contact and not passed(points[-1]):
+                ev, info = self._spread(problem, points[-1].ev, passed, h0_next)
+            else:
+                ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
+                                max_iter=self.max_iter)
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
             state = self.moved(state, ev.model)
             problem, coeffs, ev, info = self.solve_step(state, dt, h0_next, ev.u)
         return problem, coeffs, ev, info
 
-    def _prediction(self, past: list[tuple], state: _State, model, t_new: float,
-                    h0_new: float) -> tuple[np.ndarray, np.ndarray | None]:
+    def _spread(self, problem: StepProblem, touched: Evaluation, passed, h0_next: float):
+        """Jump into contact, on from first touch: the contact spreading.
+
+        On the edge-following grid the arclength trace would remesh at
+        every point while the edge runs across the contact (for a soft
+        body from ~0 to microns within the jump); as for the static curve
+        (:mod:`halfspace.edge_path`) the rest is traced in the contact
+        radius with the edge pinned on the band-centre node, landed on
+        ``h0_next`` by regula falsi on pinned solves, and solved there at
+        fixed h0 from that guess.
+        """
+        grid, tol = self.grid, self.newton_tol
+        points = trace_in_radius(problem, grid, touched, contact_edge(touched), passed,
+                                 dh0_max=0.5, dforce_max=np.inf, force_scale=1.0, tol=tol,
+                                 max_iter=self.max_iter)
+        landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0_next, tol=tol,
+                             max_iter=self.max_iter)
+        return newton(problem.moved(landed.model), landed.u, h0_next, tol=tol,
+                      max_iter=self.max_iter)
+
+    def _prediction(self, past: list[tuple], state: _State, start: _State, model,
+                    t_new: float, h0_new: float) -> tuple[np.ndarray, np.ndarray | None]:
         """Newton guess and linear extrapolation (see :func:`_predict`) at ``t_new``.
 
-        In the frame of the moving grid that follows the edge
-        (:func:`halfspace.edge_grid.aligned`); the current deformation
-        instead when the extrapolation would close the gap.
+        The step starts from ``start``, the current ``state`` moved onto the
+        step's grid ``model`` (lab frame: material fields at the same r);
+        the predictor compares the states each on its own grid, in the frame
+        that follows the measured edge (:func:`halfspace.edge_grid.aligned`).
+        The moved deformation instead when the extrapolation would close the gap.
         """
         recent = past + [(state.t, state.ev)]
-        width = self._band_width(model)
-        guess, linear = _predict([(t, aligned(e, model, width)) for t, e in recent], t_new)
-        if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * state.ev.gap):
-            guess = state.ev.u  # extrapolation would close the gap: start from here
+        width, follow = self._frame_width(model), contact_edge(state.ev) > 0
+        guess, linear = _predict([(t, aligned(e, model, width, follow)) for t, e in recent],
+                                 t_new)
+        if np.any(h0_new + 0.5 * model.r**2 - guess < 0.5 * start.ev.gap):
+            guess = start.ev.u  # extrapolation would close the gap: start from here
         return guess, linear
 
     def _edge_left_band(self, ev: Evaluation, model) -> float | None:
@@ -283,29 +400,29 @@ class ViscoelasticStepper:
         """Distance of the solution from the linear extrapolation (0 without one)."""
         return float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
 
-    def _solve_or_jump(self, state: _State, dt: float, h0_new: float, guess: np.ndarray,
+    def _solve_or_jump(self, start: _State, dt: float, h0_new: float, guess: np.ndarray,
                        cache: FactorCache, control: StepControl, rate: float, stats: StepStats,
                        si: tuple[float, float]):
-        """The implicit step, or the jump across a fold when it has no solution.
+        """The implicit step from ``start``, or the jump across a fold when it has no solution.
 
         Returns ``(problem, coeffs, ev, info, jumped)``, or None after a failed
         solve that shrank the step (retry). ``si`` = (time, length) units to SI
         for the error message.
         """
         try:
-            return (*self.solve_step(state, dt, h0_new, guess, cache), False)
+            return (*self.solve_step(start, dt, h0_new, guess, cache), False)
         except NewtonFailure as exc:
             stats.n_failed_newton += 1
             if control.after_failure(rate):
                 stats.n_rejected += 1
                 return None
             try:
-                step = self._jump(state, dt, h0_new)
+                step = self._jump(start, dt, h0_new)
             except NewtonFailure as exc2:
                 raise SolverError(
                     f"the step problem has no stable solution ({exc}); crossing by "
                     f"continuation failed too ({exc2})",
-                    t=state.t * si[0], h0=state.ev.h0 * si[1],
+                    t=start.t * si[0], h0=start.ev.h0 * si[1],
                 ) from None
             stats.n_continuation_jumps += 1
             cache.lu = None
@@ -338,6 +455,7 @@ class ViscoelasticStepper:
         control = StepControl.start(self.max_dh0, self.fixed_dh0, abs(rate_of_t(0.0)), t_end)
         past: list[tuple] = []  # (t, state) since the last corner
         edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
+        hint: list[tuple[float, float]] = []  # (t_new, edge) of a retry after an edge miss
         misses = 0  # retries of this step because the edge left the band centre
         k_break = 0
         while state.t < t_end * (1 - 1e-14):
@@ -347,12 +465,10 @@ class ViscoelasticStepper:
             dt = control.propose(rate, state.t, float(breaks[k_break]))
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
-            model = self._grid_for_step(state, edges, t_new)
-            if model is not state.ev.model:
-                state = self.moved(state, model)
-                stats.n_grid_moves += 1
-            guess, linear = self._prediction(past, state, model, t_new, h0_new)
-            step = self._solve_or_jump(state, dt, h0_new, guess, cache, control, rate, stats,
+            model = self._grid_for_step(state, edges + hint, t_new)
+            start = self.moved(state, model)
+            guess, linear = self._prediction(past, state, start, model, t_new, h0_new)
+            step = self._solve_or_jump(start, dt, h0_new, guess, cache, control, rate, stats,
                                        (to_si_time, to_si_length))
             if step is None:
                 continue
@@ -360,24 +476,30 @@ class ViscoelasticStepper:
             a_new = None if jumped or misses >= MAX_BAND_MISSES else self._edge_left_band(ev, model)
             if a_new is not None:  # redo the step on a grid at the new edge
                 stats.n_rejected += 1
+                stats.n_edge_misses += 1
                 misses += 1
-                edges = [(state.t, contact_edge(state.ev)), (t_new, a_new)]
+                hint = [(t_new, a_new)]
                 continue
             misses = 0
             stats.n_newton += info["iterations"]
             tol = self._error_tolerance(ev)
-            if jumped or ev.model is not model:
-                linear = None  # a jump restarts the extrapolation (and may change grid)
+            if jumped or ev.model is not model or model.GT is not state.ev.model.GT:
+                # a jump restarts the extrapolation (and may change grid); so
+                # does a new rung of reference operators: the states differ
+                # there by the change of discretization, which no step reduces
+                linear = None
             err = self._step_error(ev, linear)
-            if linear is not None and control.too_large(err, tol):
+            if linear is not None and control.too_large(err, tol, rate):
                 stats.n_rejected += 1
                 control.reject(err, tol)
                 continue
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             restart = jumped or bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
             past = [] if restart else (past + [(state.t, state.ev)])[-2:]
-            edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-2:]
-            state = self._advance(state, coeffs, ev, t_new)
+            edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-EDGE_HISTORY:]
+            hint = []
+            stats.n_grid_moves += start is not state
+            state = self._advance(start, coeffs, ev, t_new)
             if progress is not None:
                 progress(state.t / t_end)
             control.accept(err, tol, restart)

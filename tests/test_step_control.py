@@ -49,7 +49,10 @@ def test_halfspace_control_lands_on_the_break_and_caps_the_drive_step():
 
 def test_halfspace_control_step_factors():
     control = StepControl(max_dh0=0.5, fixed_dh0=None, dt=1.0)
-    assert not control.too_large(4.0, 1.0) and control.too_large(4.01, 1.0)
+    assert not control.too_large(4.0, 1.0, 1.0) and control.too_large(4.01, 1.0, 1.0)
+    # a step below MIN_DH0 of drive is accepted whatever its error
+    tiny = StepControl(max_dh0=0.5, fixed_dh0=None, dt=1e-7)
+    assert not tiny.too_large(100.0, 1.0, 1.0)
     control.reject(100.0, 1.0)
     assert control.dt == pytest.approx(0.2)  # at most five times smaller
     control.accept(0.0, 1.0, restart=False)
@@ -67,5 +70,5 @@ def test_halfspace_fixed_steps_do_not_adapt():
     control = StepControl.start(max_dh0=0.5, fixed_dh0=0.1, rate=2.0, t_end=10.0)
     assert control.propose(4.0, 0.0, 10.0) == pytest.approx(0.025)
     control.accept(100.0, 1.0, restart=True)
-    assert control.dt == pytest.approx(0.025) and not control.too_large(100.0, 1.0)
+    assert control.dt == pytest.approx(0.025) and not control.too_large(100.0, 1.0, 4.0)
     assert not control.after_failure(rate=4.0) and math.isclose(control.dt, 0.025)
