@@ -18,6 +18,24 @@ Starts. ``n_starts`` starting points: the case's values and
 them. Each start gets ``probe_nfev`` evaluations; the best is then run to
 convergence.
 
+Convergence. The forward model's cost is rough on a fine scale: its
+adaptive step control changes the computed curve by small jumps as the
+parameters move (on the SLS round trip of tests/test_fit.py, steps of
+0.25 % in E_0 change the cost by up to 0.4, where one sigma of E_0 costs
+0.1). Trial steps the size of that roughness get rejected, the trust
+region shrinks and scipy's ``xtol`` stops the run wherever that happens,
+even far out in a weakly determined direction (there E_0 stopped 2.1x too
+high, 22 sigma away, with "xtol satisfied"). So convergence is judged on
+the statistical scale instead: at the end of a run the Gauss-Newton step
+from the Jacobian (forward differences of 4 %, wider than the roughness)
+is computed in units of each parameter's sigma (:func:`remaining_step`);
+if any component exceeds ``converge_sigma`` the optimizer is restarted:
+first the best of steps of 1-32 times the Gauss-Newton step along its
+direction (:func:`_long_step`: steps far above the roughness), then a
+fresh trust-region run from there (at most ``max_restarts`` times, and
+only while it still moves). A fit that ends without meeting the criterion
+says so in ``warnings`` (and ``optimizer.converged`` is false).
+
 Uncertainties and identification: :mod:`fit.uncertainty`.
 """
 
@@ -35,11 +53,11 @@ from fit.data import Curve
 from fit.forward import Drive, ForwardRunner, drive_for, frozen_grid
 from fit.params import DEFAULT_NUISANCE, Free, case_with, physical_free
 from fit.residual import Bins, bin_curve, force_noise
-from fit.uncertainty import identify, uncertainty
+from fit.uncertainty import SINGULAR_CUTOFF, identify, uncertainty
 from vecontact.case import Case
 from vecontact.errors import CaseError, SolverError
 
-__all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves"]
+__all__ = ["CurveFit", "FitResult", "FitSettings", "fit_curves", "remaining_step"]
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +71,15 @@ class FitSettings:
     n_knots: int = 12  # drive knots per segment
     n_starts: int = 3
     probe_nfev: int = 2  # evaluations per start before the best one is continued
-    max_nfev: int = 30
-    diff_step: float = 0.01  # forward-difference step in the fit variables
+    max_nfev: int = 30  # evaluations per optimizer run (the first and each restart)
+    converge_sigma: float = 0.5  # converged: the Gauss-Newton step left is below this many sigma
+    max_restarts: int = 4  # fresh optimizer runs from where one stopped short of convergence
+    # forward-difference step in the fit variables. Wider than the cost's roughness (module
+    # docstring "Convergence"): on the SLS round trip the Jacobian column of ln E_0 is
+    # 99 / 22 / 25 / 17 / 18 (steps 0.005 / 0.01 / 0.02 / 0.04 / 0.08) at the truth: below
+    # 0.04 the roughness divided by the step inflates it, and sigma(E_0) came out 1-5 % where
+    # the stable value is 6-7 %; the contact offset's column behaves alike
+    diff_step: float = 0.04
     workers: int | None = None  # processes (default min(2, CPUs))
     coarse: bool = True  # coarse-but-converged numerics (fit.forward.FIT_COARSENING)
     grid_coarsening: float = 2.0  # frozen grid: this times the automatic finest spacing (coarse only)
@@ -102,7 +127,8 @@ class FitResult:
     cost: float
     starts: list[dict] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
-    optimizer: dict = field(default_factory=dict)  # of the final run: nfev, njev, status, message
+    # nfev, njev (all runs), status, message (of the last), restarts, converged, step_to_go_sigma
+    optimizer: dict = field(default_factory=dict)
 
     def parameters(self) -> dict[str, dict]:
         return {
@@ -316,6 +342,68 @@ def _starts(free: list[Free], n: int) -> list[np.ndarray]:
     return out
 
 
+def _gauss_newton_step(jac: np.ndarray, res: np.ndarray, free: list[Free], x: np.ndarray) -> np.ndarray:
+    """Step (in x) of the linearised problem at ``x``, held inside the bounds.
+
+    Through the SVD (directions below :data:`fit.uncertainty.SINGULAR_CUTOFF`
+    dropped); parameters at a bound that the step pushes out of it are held
+    there, and every component is clipped to its bound.
+    """
+    lo = np.array([f.x_bounds[0] for f in free])
+    hi = np.array([f.x_bounds[1] for f in free])
+    step = np.zeros(len(x))
+    active = np.ones(len(x), bool)
+    for _ in range(len(x)):
+        u, sv, vt = np.linalg.svd(jac[:, active], full_matrices=False)
+        good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+        step[:] = 0.0
+        step[active] = vt[good].T @ ((u[:, good].T @ -res) / sv[good])
+        out = active & (((x - lo < 1e-3) & (step < 0)) | ((hi - x < 1e-3) & (step > 0)))
+        if not out.any() or active.sum() <= 1:
+            break
+        active &= ~out
+    return np.clip(x + step, lo, hi) - x
+
+
+def remaining_step(jac: np.ndarray, res: np.ndarray, free: list[Free], x: np.ndarray) -> np.ndarray:
+    """Gauss-Newton step still to go from ``x``, per parameter in units of its sigma.
+
+    The components of :func:`_gauss_newton_step` divided by each
+    parameter's sigma (:func:`fit.uncertainty.uncertainty`; 0 where sigma is
+    infinite). Dimensionless, >= 0.
+    """
+    step = _gauss_newton_step(jac, res, free, x)
+    sd, _ = uncertainty(jac, res, len(x))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isfinite(sd) & (sd > 0), np.abs(step) / sd, 0.0)
+
+
+#: step lengths (in Gauss-Newton steps) tried along the Gauss-Newton direction at a restart
+LONG_STEPS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
+
+
+def _long_step(problem: _Problem, x: np.ndarray, jac: np.ndarray, res: np.ndarray) -> np.ndarray:
+    """The best of ``x`` and ``x + a * step`` for a in :data:`LONG_STEPS` (clipped to the bounds).
+
+    Where the optimizer stalled, the Gauss-Newton step is short of the
+    minimum (the linearisation bends away in a curved, weakly determined
+    valley: on the SLS round trip 0.064 in ln E_0 where the minimum was 0.75
+    away) and comparable to the cost's roughness, so trial steps of its size
+    are rejected. Steps of up to 32 of them are far above that roughness.
+    """
+    lo = np.array([f.x_bounds[0] for f in problem.free])
+    hi = np.array([f.x_bounds[1] for f in problem.free])
+    step = _gauss_newton_step(jac, res, problem.free, x)
+    best, best_cost = x, 0.5 * float(res @ res)
+    for a in LONG_STEPS:
+        trial = np.clip(x + a * step, lo, hi)
+        r = problem.residual(trial)
+        cost = 0.5 * float(r @ r) if np.all(np.isfinite(r)) else math.inf
+        if cost < best_cost:
+            best, best_cost = trial, cost
+    return best
+
+
 def _moving_min(force: np.ndarray, width: int = 5) -> float:
     if len(force) < width:
         return float(force.min())
@@ -376,6 +464,19 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         else:
             best = starts[0]
         res = least_squares(problem.residual, best, max_nfev=settings.max_nfev, **opts)
+        nfev, njev, restarts = res.nfev, res.njev or 0, 0
+        to_go = remaining_step(res.jac, res.fun, params, res.x)
+        while to_go.max() > settings.converge_sigma and restarts < settings.max_restarts:
+            # stopped short (module docstring "Convergence"): a fresh trust region from here
+            log.info("optimizer stopped %.2g sigma short (%s): restart", to_go.max(), res.message)
+            stopped = res.x
+            moved = _long_step(problem, stopped, res.jac, res.fun)
+            res = least_squares(problem.residual, moved, max_nfev=settings.max_nfev, **opts)
+            nfev = nfev + res.nfev + len(LONG_STEPS)
+            njev, restarts = njev + (res.njev or 0), restarts + 1
+            to_go = remaining_step(res.jac, res.fun, params, res.x)
+            if np.array_equal(res.x, stopped):  # nothing moved: another restart would repeat it
+                break
         x = res.x
         models = problem.models(x)
         n_runs = runner.n_runs
@@ -387,6 +488,14 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     span_h = float(np.ptp(np.concatenate([c.h0 for c in curves])))
     identified, warnings = identify(params, x, sd_x, value, sigma, z0=case.forces.z0,
                                     force_range=span_f, h0_range=span_h)
+    converged = bool(to_go.max() <= settings.converge_sigma)
+    if not converged:
+        worst = int(np.argmax(to_go))
+        warnings.insert(0, (
+            f"the fit did not converge: the optimizer stopped ({res.message.rstrip('.')}; "
+            f"{restarts} restart(s), {nfev} evaluations) with a Gauss-Newton step of "
+            f"{to_go[worst]:.2g} sigma still to go in {params[worst].key}; the values and "
+            "sigmas are not a minimum (try more --starts or --max-nfev)"))
     fitted_case = case_with(case, {params[i].key: value[i] for i in problem.physical})
     material = fitted_case.material
     for i, f in enumerate(params):
@@ -417,6 +526,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=n_runs,
         wall_time=time.perf_counter() - start_time, curves=curve_fits, cost=float(res.cost),
         starts=[{"start": d["start"], "cost": d["cost"]} for d in tried], warnings=warnings,
-        optimizer={"nfev": int(res.nfev), "njev": int(res.njev or 0), "status": int(res.status),
-                   "message": str(res.message)},
+        optimizer={"nfev": int(nfev), "njev": int(njev), "status": int(res.status),
+                   "message": str(res.message), "restarts": restarts, "converged": converged,
+                   "step_to_go_sigma": float(to_go.max())},
     )
