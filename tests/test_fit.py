@@ -10,8 +10,8 @@ used; the benchmark
 
 Tolerances: the issue's, 5 % and 3 sigma for every parameter, with 1 %
 force noise (of max |F|). A fixed seed makes each test deterministic. The
-SLS round trip was checked for noise seeds 0-2, 100-102 and 200-202 (all
-converged, |error| <= 1.4 %, |pull| <= 1.6 after the numerics bias below);
+SLS round trip was checked for noise seeds 0-2, 100-102, 200-202 and 300-302
+(all converged, |error| <= 1.4 %, |pull| <= 1.8 after the numerics bias below);
 its design is chosen so that 5 % is > 5 sigma for every parameter, so the
 check is not decided by the luck of a seed.
 """
@@ -45,8 +45,9 @@ SLS_SAMPLES, SLS_BINS = 800, 100
 # synthetic curves), relative: the fit of the noise-free curves with the noisy curves' weights
 # (same residual, least_squares from the truth; "to go" <= 0.3 sigma). At sigma(A) = 0.17 %
 # A's +0.45 % is 2.7 sigma of a systematic error, not noise: the pulls are taken from the
-# truth moved by this bias (the 5 % criterion is on the raw error). Mean error over seeds
-# 0, 100, 200: A +0.47 %, E_0 +0.8 %, tau -0.44 %, E_inf +0.19 %.
+# truth moved by this bias (the 5 % criterion is on the raw error). Mean error over the seeds
+# 0, 100, 200, 300 (sigma of a mean ~1/2 of one fit's): A +0.46 %, E_0 +0.54 %, tau -0.43 %,
+# E_inf +0.19 %, force offset -0.26 %, contact offset +0.07 %.
 SLS_NUMERICS_BIAS = {"material.E_inf": 6e-4, "material.E_0": 3.8e-3, "material.tau": -1.2e-3,
                      "forces.hamaker": 4.5e-3, "data.force_offset": 2.9e-3, "data.h0_offset": 5e-4}
 FORCE_OFFSET = 2e-8  # N (max |F| ~ 0.1-0.3 uN here)
