@@ -24,8 +24,10 @@ parameters move (on the SLS round trip of tests/test_fit.py, steps of
 0.25 % in E_0 change the cost by up to 0.4, where one sigma of E_0 costs
 0.1). Trial steps the size of that roughness get rejected, the trust
 region shrinks and scipy's ``xtol`` stops the run wherever that happens,
-even far out in a weakly determined direction (there E_0 stopped 2.1x too
-high, 22 sigma away, with "xtol satisfied"). So convergence is judged on
+even far out in a weakly determined direction (there, with noise seeds
+100-102, E_0 stopped 2.1x too high with "xtol satisfied" at cost 23.2,
+while the cost falls steadily along the line to the minimum near the
+truth, 16.4: no local minimum, a stall). So convergence is judged on
 the statistical scale instead: at the end of a run the Gauss-Newton step
 from the Jacobian (forward differences of 4 %, wider than the roughness)
 is computed in units of each parameter's sigma (:func:`remaining_step`);
