@@ -90,7 +90,8 @@ def register(subparsers) -> None:
     p.add_argument("--starts", type=int, default=3, help="starting points (default: %(default)s)")
     p.add_argument("--workers", type=int, help="forward-run processes (default: min(2, CPUs))")
     p.add_argument("--bins", type=int, default=40, help="resampled points per segment (default: 40)")
-    p.add_argument("--max-nfev", type=int, default=30, help="residual evaluations per least-squares run (the final fit restarts at most 4 times)")
+    p.add_argument("--max-nfev", type=int, default=30, help="residual evaluations per least-squares run "
+                   "(the final fit restarts at most 4 times)")
     p.add_argument("--spring-constant", type=float, help="N/m, for files that do not give it")
     p.add_argument("--speed", type=float, help="drive speed, m/s, for files without time or speed")
     p.add_argument("--window", type=float, metavar="M",
