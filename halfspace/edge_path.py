@@ -23,6 +23,7 @@ drive control exactly when h0 decreases as ``a`` grows
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -39,40 +40,95 @@ from halfspace.equilibrium import (
     max_step_fraction,
 )
 
+#: past points of the contact-radius predictor (3: quadratic extrapolation in a;
+#: the linear one misses the edge profile, which sharpens in rho = r/a as a grows,
+#: by ~0.1-1 z0 per step)
+PREDICTOR_POINTS = 3
 #: on the unstable branch, h0 may change this many times ``dh0_max`` per point
 UNSTABLE_DH0_FACTOR = 8.0
 
-__all__ = ["contact_edge_of", "land_pinned", "pinned_between", "trace_in_radius"]
+__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "pinned_between",
+           "trace_in_radius"]
+
+
+class PinnedLU:
+    """The latest bordered-Jacobian factorization of the pinned solves.
+
+    A numerics cache shared by consecutive pinned solves (trace points,
+    fold and level searches): in the stretched coordinate the bordered
+    Jacobian of a neighbouring contact radius on the same reference grid
+    differs little, so its LU serves as a chord matrix and most solves
+    need no factorization (O(N^2) per iteration instead of O(N^3)). It is
+    used only for the same reference operators and pinned node; poor
+    contraction refactors (as :func:`halfspace.equilibrium.newton` does).
+    """
+
+    def __init__(self) -> None:
+        self.lu = None
+        self.key = None
+        self.n_factorizations = 0
+
+    def factor(self, problem: StepProblem, ev: Evaluation, k: int):
+        n = len(ev.u)
+        J, dF_dh0 = problem.jacobian(ev)
+        A = np.zeros((n + 1, n + 1))
+        A[:n, :n], A[:n, n], A[n, k], A[n, n] = J, dF_dh0, -1.0, 1.0
+        self.lu = lu_factor(A, check_finite=False)
+        self.key = (id(problem.model.GT), k)
+        self.n_factorizations += 1
+        return self.lu
+
+    def usable(self, problem: StepProblem, k: int):
+        """The cached LU if it belongs to the same reference operators and node."""
+        return self.lu if self.key == (id(problem.model.GT), k) else None
+
+
+def on_model(problem: StepProblem, model) -> StepProblem:
+    """``problem`` on another grid; a zero history (elastic) needs no transfer."""
+    if model is problem.model:
+        return problem
+    if not problem.u_hist.any():
+        return StepProblem(model, problem.compliance, np.zeros(model.n))
+    return problem.moved(model)
 
 
 def _pinned_newton(problem: StepProblem, k: int, u: np.ndarray, h0: float, *, tol: float,
-                   max_iter: int) -> tuple[Evaluation, int]:
-    """Newton on ``[F(u; h0) = 0, gap_k = EDGE_GAP]`` from (u, h0)."""
-    n = len(u)
+                   max_iter: int, cache: PinnedLU | None = None) -> tuple[Evaluation, int]:
+    """Newton on ``[F(u; h0) = 0, gap_k = EDGE_GAP]`` from (u, h0).
+
+    Chord iterations on ``cache``'s factorization while they contract by
+    ``CHORD_CONTRACTION``; converged when the estimated remaining error
+    is below ``tol`` (z0).
+    """
+    cache = cache if cache is not None else PinnedLU()
     rk2 = 0.5 * problem.model.r[k] ** 2
-    lu, previous = None, None
+    lu = cache.usable(problem, k)
+    fresh = lu is None
+    previous = None
+    ev = problem.evaluate(u, h0)
     for it in range(1, max_iter + 1):
-        ev = problem.evaluate(u, h0)
         rhs = np.append(ev.residual, h0 + rk2 - u[k] - EDGE_GAP)
         if lu is None:
-            J, dF_dh0 = problem.jacobian(ev)
-            A = np.zeros((n + 1, n + 1))
-            A[:n, :n], A[:n, n], A[n, k], A[n, n] = J, dF_dh0, -1.0, 1.0
-            lu = lu_factor(A, check_finite=False)
+            lu, fresh = cache.factor(problem, ev, k), True
         dz = -lu_solve(lu, rhs)
         size = float(np.abs(dz).max())
         if previous is not None and size > CHORD_CONTRACTION * previous:
             lu, previous = None, None  # poor contraction: refactor at this iterate
             continue
-        alpha = max_step_fraction(ev.gap, dz[:n] - dz[n])
-        u, h0 = u + alpha * dz[:n], h0 + alpha * dz[n]
+        alpha = max_step_fraction(ev.gap, dz[:-1] - dz[-1])
+        if alpha < 1.0 and not fresh:
+            lu, previous = None, None  # a stale matrix: refactor before damping
+            continue
+        u, h0 = u + alpha * dz[:-1], h0 + alpha * dz[-1]
+        ev = problem.evaluate(u, h0)
         ratio = min(size / previous, 0.9) if previous else 0.0
         remaining = size * ratio / (1 - ratio) if previous else size
         if alpha == 1.0 and remaining < tol:
-            return problem.evaluate(u, h0), it
+            return ev, it
         previous = size if alpha == 1.0 else None
         if alpha < 1.0:
             lu = None
+        fresh = False
     raise NewtonFailure(f"pinned-edge Newton did not converge at a = {problem.model.r[k]:.6g}")
 
 
@@ -89,20 +145,27 @@ def trace_in_radius(
     tol: float,
     max_iter: int = 25,
     max_points: int = 20000,
+    cache: PinnedLU | None = None,
 ) -> list[CurvePoint]:
     """Points of the contact curve for ``a`` increasing from ``a_start``.
 
     ``start`` is an equilibrium near contact radius ``a_start`` (ell) on
     any grid; the first point is it re-solved with the edge pinned at
-    ``a_start``. Steps in ``a`` grow by 1.5 after easy solves and halve when
-    Newton fails or h0 moves by more than ``dh0_max`` or the force by more
-    than ``dforce_max (1 + |F| / force_scale)``. Stops after the point for
-    which ``stop(point)`` is true.
+    ``a_start``. Step control: a step in ``a`` is rejected (halved) when
+    Newton fails or h0 moves by more than its cap (``dh0_max``, or
+    ``UNSTABLE_DH0_FACTOR`` times it on the unstable branch) or the force
+    by more than ``dforce_max (1 + |F| / force_scale)``; after an accepted
+    step the next one aims at 0.8 of the tighter of the two limits (from
+    the slopes just measured), growing at most by 1.5. Stops after the
+    point for which ``stop(point)`` is true. ``cache``: the pinned solves'
+    factorization, shared with later searches on these points.
     """
+    cache = cache if cache is not None else PinnedLU()
     model = grid.at_edge(a_start)
-    prob = problem.moved(model)
+    prob = on_model(problem, model)
     u0 = transfer(start.u, start.model.r, model.r)
-    ev, its = _pinned_newton(prob, grid.edge_index, u0, start.h0, tol=tol, max_iter=max_iter)
+    ev, its = _pinned_newton(prob, grid.edge_index, u0, start.h0, tol=tol, max_iter=max_iter,
+                             cache=cache)
     points = [CurvePoint(ev, np.zeros(model.n), -1.0, True, its)]
     # the history in the stretched frame: (a, u at fixed rho indices, h0, rho)
     past = [(a_start, ev.u, ev.h0, grid.rho)]
@@ -115,22 +178,23 @@ def trace_in_radius(
         past = [(ap, up if rp is rho else transfer(up, rp, rho), hp, rho)
                 for ap, up, hp, rp in past]
         k = grid.edge_index
-        prob = problem.moved(model)
-        if len(past) >= 2:
-            (a1, u1, h1, _), (a2, u2, h2, _) = past[-2], past[-1]
-            w = (a_new - a2) / (a2 - a1)
-            guess_u, guess_h = u2 + w * (u2 - u1), h2 + w * (h2 - h1)
-        else:
-            guess_u, guess_h = past[-1][1], past[-1][2]
+        prob = on_model(problem, model)
+        # predictor: the past points' polynomial in a (Lagrange, up to quadratic)
+        radii = [p[0] for p in past]
+        weights = [math.prod((a_new - radii[j]) / (radii[i] - radii[j])
+                             for j in range(len(past)) if j != i) for i in range(len(past))]
+        guess_u = sum(wi * p[1] for wi, p in zip(weights, past, strict=True))
+        guess_h = sum(wi * p[2] for wi, p in zip(weights, past, strict=True))
         cur = points[-1].ev
         try:
-            ev, its = _pinned_newton(prob, k, guess_u, guess_h, tol=tol, max_iter=max_iter)
+            ev, its = _pinned_newton(prob, k, guess_u, guess_h, tol=tol, max_iter=max_iter,
+                                     cache=cache)
             # the unstable branch is never a stable path point: it only has to
             # carry the curve to the next fold, so h0 may move further there
             cap = dh0_max * (1 if ev.h0 < cur.h0 else UNSTABLE_DH0_FACTOR)
-            too_far = (abs(ev.h0 - cur.h0) > cap
-                       or abs(ev.force - cur.force) > dforce_max * (1 + abs(cur.force)
-                                                                      / force_scale))
+            force_cap = dforce_max * (1 + abs(cur.force) / force_scale)
+            use = max(abs(ev.h0 - cur.h0) / cap, abs(ev.force - cur.force) / force_cap)
+            too_far = use > 1.0
         except NewtonFailure:
             too_far, its = True, max_iter
         if too_far:
@@ -143,19 +207,50 @@ def trace_in_radius(
         if len(points) >= 2 and stable != points[-1].stable:
             # a fold (jump point) between points[-2] and this one: insert it exactly
             points.append(_fold(problem, grid, points[-2].ev, ev, maximum=stable, tol=tol,
-                                max_iter=max_iter))
+                                max_iter=max_iter, cache=cache))
         points.append(point)
-        past = (past + [(a_new, ev.u, ev.h0, rho)])[-2:]
+        past = (past + [(a_new, ev.u, ev.h0, rho)])[-PREDICTOR_POINTS:]
         a = a_new
         if stop(point):
             return points
-        if its <= 4:
-            da *= 1.5
+        # aim at 0.8 of the binding limit; a hard solve (or a stable/unstable
+        # change, where the slopes just measured do not hold) does not grow
+        grow = 1.5 if its <= 8 and len(points) >= 3 and points[-2].stable == stable else 1.0
+        da *= float(np.clip(0.8 / max(use, 1e-12), 0.5, grow))
     raise NewtonFailure(f"contact-radius continuation exceeded {max_points} points")
 
 
+class _Segment:
+    """Pinned solves between two pinned states, each guessed from its nearest solved neighbours.
+
+    Searches (fold, level) solve at many radii of one segment; as their
+    bracket closes, the guess from the two solved states around the new
+    radius (instead of the segment's ends) is accurate to the bracket's
+    square, so late solves take one or two chord iterations.
+    """
+
+    def __init__(self, problem, grid, a: Evaluation, b: Evaluation, *, tol, max_iter, cache):
+        self.problem, self.grid, self.tol, self.max_iter = problem, grid, tol, max_iter
+        self.cache = cache
+        self.ea, self.eb = contact_edge_of(a), contact_edge_of(b)
+        self.solved = sorted([(self.ea, a), (self.eb, b)], key=lambda x: x[0])
+
+    def solve(self, w: float) -> Evaluation:
+        edge = self.ea + w * (self.eb - self.ea)
+        below = [x for x in self.solved if x[0] <= edge]
+        above = [x for x in self.solved if x[0] > edge]
+        lo = below[-1] if below else self.solved[0]
+        hi = above[0] if above else self.solved[-1]
+        if lo is hi:
+            lo, hi = self.solved[-2], self.solved[-1]
+        ev = pinned_between(self.problem, self.grid, lo[1], hi[1], (edge - lo[0]) / (hi[0] - lo[0]),
+                            tol=self.tol, max_iter=self.max_iter, cache=self.cache)
+        self.solved = sorted(self.solved + [(contact_edge_of(ev), ev)], key=lambda x: x[0])
+        return ev
+
+
 def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: float,
-          max_iter: int) -> CurvePoint:
+          max_iter: int, cache: PinnedLU | None = None) -> CurvePoint:
     """The extremum of h0 in the contact radius between two pinned states.
 
     Golden-section search on pinned solves; the fold ends the stable
@@ -164,16 +259,25 @@ def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: fl
     force there (the pull-off at moderate mu) would depend on the step.
     """
     sign = 1.0 if maximum else -1.0
-
-    def solve(w: float) -> Evaluation:
-        return pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
-
-    best = golden_section(solve, 0.0, 1.0, lambda ev: -sign * ev.h0, tol=1e-4)
+    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache)
+    best = golden_section(segment.solve, 0.0, 1.0, lambda ev: -sign * ev.h0, tol=1e-4)
     return CurvePoint(best, np.zeros(best.model.n), 0.0, True, 0)
 
 
+def _stretched(ev: Evaluation, edge: float, model, rho: np.ndarray) -> np.ndarray:
+    """The deformation of the pinned state ``ev`` at the stretched nodes ``rho``.
+
+    A state on the same reference operators has its nodes at the same rho
+    (both pinned on the band centre): no interpolation.
+    """
+    if ev.model.GT is model.GT:
+        return ev.u
+    return transfer(ev.u, ev.model.r / edge, rho)
+
+
 def pinned_between(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
-                   w: float, *, tol: float, max_iter: int) -> Evaluation:
+                   w: float, *, tol: float, max_iter: int,
+                   cache: PinnedLU | None = None) -> Evaluation:
     """The pinned-edge equilibrium at ``(1 - w) a_a + w a_b`` (contact radii).
 
     Guess: the two states interpolated in the stretched coordinate
@@ -183,10 +287,10 @@ def pinned_between(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Eva
     edge = ea + w * (eb - ea)
     model = grid.at_edge(edge)
     rho = model.r / edge
-    ua = transfer(a.u, a.model.r / ea, rho)
-    ub = transfer(b.u, b.model.r / eb, rho)
-    ev, _ = _pinned_newton(problem.moved(model), grid.edge_index, ua + w * (ub - ua),
-                           a.h0 + w * (b.h0 - a.h0), tol=tol, max_iter=max_iter)
+    ua = _stretched(a, ea, model, rho)
+    ub = _stretched(b, eb, model, rho)
+    ev, _ = _pinned_newton(on_model(problem, model), grid.edge_index, ua + w * (ub - ua),
+                           a.h0 + w * (b.h0 - a.h0), tol=tol, max_iter=max_iter, cache=cache)
     return ev
 
 
@@ -196,7 +300,8 @@ def contact_edge_of(ev: Evaluation) -> float:
 
 
 def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
-                h0: float, *, tol: float, max_iter: int) -> Evaluation:
+                h0: float, *, tol: float, max_iter: int,
+                cache: PinnedLU | None = None) -> Evaluation:
     """The pinned equilibrium with drive ``h0`` between two pinned states.
 
     Regula falsi (Illinois) in the contact radius on ``h0(a)``: pinned
@@ -213,9 +318,10 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
     if hi[1] == 0:
         return b
     side = 0
+    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache)
     for _ in range(60):
         w = lo[0] - lo[1] * (hi[0] - lo[0]) / (hi[1] - lo[1])
-        ev = pinned_between(problem, grid, a, b, w, tol=tol, max_iter=max_iter)
+        ev = segment.solve(w)
         f = ev.h0 - h0
         if abs(f) < 10 * tol or hi[0] - lo[0] < 1e-9:
             return ev

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from halfspace.continuation import CurvePoint, between, golden_section, trace
-from halfspace.edge_grid import contact_edge
-from halfspace.edge_path import land_pinned, trace_in_radius
-from halfspace.equilibrium import Evaluation, NewtonFailure, StepProblem, newton
+from halfspace.edge_grid import contact_edge, transfer
+from halfspace.edge_path import PinnedLU, land_pinned, on_model, trace_in_radius
+from halfspace.equilibrium import Evaluation, FactorCache, NewtonFailure, StepProblem, newton
 
 __all__ = ["Lander", "StaticPath", "static_path", "with_levels"]
 
@@ -29,6 +29,13 @@ __all__ = ["Lander", "StaticPath", "static_path", "with_levels"]
 DMT_FORCE = 3 * np.pi / 4
 #: largest force change between traced points: this fraction of (DMT_FORCE + |F|)
 FORCE_RESOLUTION = 0.02
+#: the far approach is stepped in h0 (Newton at fixed h0, chord matrix reused)
+#: until the tip's response ``|d u(0) / d h0|`` exceeds this; the arclength
+#: trace takes over from there, well before the fold of the jump in, where
+#: the response diverges
+FAR_RESPONSE = 0.05
+#: largest change of any nodal deformation between traced points (z0)
+DU_MAX = 0.2
 #: on the edge-following grid, contact radius (in units of the grid's smallest
 #: band radius) from which the curve is traced in the contact radius
 #: (halfspace.edge_path) instead of the arclength
@@ -55,24 +62,28 @@ class Lander:
 
     Newton at fixed h0 from their interpolation; between two states of
     the contact-radius trace (:mod:`halfspace.edge_path`, ids in
-    ``pinned``) a regula falsi on pinned-edge solves instead.
+    ``pinned``) a regula falsi on pinned-edge solves instead. Consecutive
+    solves reuse the latest factorization as a chord matrix (``cache``,
+    ``pinned_lu``): the levels of one path are close to each other.
     """
 
     def __init__(self, problem: StepProblem, tol: float, max_iter: int, grid=None,
-                 pinned: set[int] | None = None) -> None:
+                 pinned: set[int] | None = None, pinned_lu: PinnedLU | None = None) -> None:
         self.problem, self.tol, self.max_iter = problem, tol, max_iter
         self.grid, self.pinned = grid, pinned or set()
+        self.cache = FactorCache()
+        self.pinned_lu = pinned_lu if pinned_lu is not None else PinnedLU()
 
     def at_h0(self, a: Evaluation, b: Evaluation, h0: float) -> Evaluation:
         if id(a) in self.pinned and id(b) in self.pinned:
             ev = land_pinned(self.problem, self.grid, a, b, h0, tol=self.tol,
-                             max_iter=self.max_iter)
+                             max_iter=self.max_iter, cache=self.pinned_lu)
             self.pinned.add(id(ev))
             return ev
         w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
         model, guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
-        return newton(self.problem.moved(model), guess, h0, tol=self.tol,
-                      max_iter=self.max_iter)[0]
+        return newton(on_model(self.problem, model), guess, h0, tol=self.tol,
+                      max_iter=self.max_iter, cache=self.cache)[0]
 
 
 def _walk(lander: Lander, points, order, sense):
@@ -153,6 +164,59 @@ def with_levels(lander: Lander, path: list[Evaluation], levels: np.ndarray):
     return out
 
 
+def _far_approach(problem: StepProblem, start: Evaluation, h0_turn: float, *, tol: float,
+                  max_iter: int, dh0_max: float, du_max: float, dforce_max: float,
+                  grid, stop) -> tuple[StepProblem, list[CurvePoint]]:
+    """The stable approach far from contact, stepped in h0 (model units).
+
+    Steps of ``dh0_max`` from ``start`` (halved when Newton fails, the
+    state turns unstable, or u or the force change by more than
+    ``du_max`` or ``dforce_max (1 + |F| / DMT_FORCE)``), each a Newton
+    solve at fixed h0 from the secant predictor with the previous
+    factorization as chord matrix: no factorization per point, where the
+    arclength trace needs one for every tangent. Ends (the last point is
+    where the arclength trace starts) when the tip's response exceeds
+    ``FAR_RESPONSE``, one step before ``h0_turn``, when ``stop(point)``
+    or when the step has shrunk to ``dh0_max / 64``. Returns the problem
+    on the grid of the last point and the points (stable; no tangents).
+    """
+    cache = FactorCache()
+    points = [CurvePoint(start, np.zeros(start.model.n), -1.0, True, 0)]
+    prev = None
+    dh = dh0_max
+    while dh >= dh0_max / 64:
+        cur = points[-1].ev
+        h0 = cur.h0 - dh
+        if h0 < h0_turn + dh0_max:
+            break
+        guess = cur.u
+        if prev is not None and prev.model is cur.model:
+            guess = cur.u + (cur.u - prev.u) * (dh / (prev.h0 - cur.h0))
+        try:
+            ev, info = newton(problem, guess, h0, tol=tol, max_iter=max_iter, cache=cache)
+            ok = (info["det_sign"] > 0 and np.abs(ev.u - cur.u).max() <= du_max
+                  and abs(ev.force - cur.force) <= dforce_max * (1 + abs(cur.force) / DMT_FORCE))
+        except NewtonFailure:
+            ok = False
+        if not ok:
+            dh *= 0.5
+            continue
+        response = abs(ev.u[0] - cur.u[0]) / dh
+        if grid is not None:
+            model = grid.model_for(ev)
+            if model is not ev.model:
+                problem = on_model(problem, model)
+                ev, _ = newton(problem, transfer(ev.u, ev.model.r, model.r), h0, tol=tol,
+                               max_iter=max_iter, cache=cache)
+        prev = cur
+        point = CurvePoint(ev, np.zeros(ev.model.n), -1.0, True, info["iterations"])
+        points.append(point)
+        if response > FAR_RESPONSE or stop(point):
+            break
+        dh = min(2 * dh, dh0_max)
+    return problem, points
+
+
 def static_path(
     problem: StepProblem,
     h0_start: float,
@@ -186,19 +250,29 @@ def static_path(
         return reached(point) or contact_edge(point.ev) >= A_SWITCH * grid.min_scale
 
     dforce = FORCE_RESOLUTION * DMT_FORCE
-    points = trace(problem, start, -1.0, reached if grid is None else reached_or_contact,
-                   ds=0.05, ds_max=4 * dh0_max, dh0_max=dh0_max, du_max=0.2, dforce_max=dforce,
-                   force_scale=DMT_FORCE, tol=tol, grid=grid)
+    stop = reached if grid is None else reached_or_contact
+    problem_near, far = _far_approach(problem, start, h0_turn, tol=tol, max_iter=max_iter,
+                                      dh0_max=dh0_max, du_max=DU_MAX, dforce_max=dforce,
+                                      grid=grid, stop=stop)
+    points = far[:-1]
+    if not stop(far[-1]):
+        points += trace(problem_near, far[-1].ev, -1.0, stop, ds=0.05, ds_max=4 * dh0_max,
+                        dh0_max=dh0_max, du_max=DU_MAX, dforce_max=dforce,
+                        force_scale=DMT_FORCE, tol=tol, grid=grid)
+    else:
+        points.append(far[-1])
     pinned: set[int] = set()
+    pinned_lu = PinnedLU()
     if grid is not None and not reached(points[-1]):
         # in contact: on along the contact radius, the edge pinned on a node
         more = trace_in_radius(problem, grid, points[-1].ev, contact_edge(points[-1].ev),
                                reached, dh0_max=dh0_max, dforce_max=dforce,
-                               force_scale=DMT_FORCE, tol=tol, max_iter=max_iter)
+                               force_scale=DMT_FORCE, tol=tol, max_iter=max_iter,
+                               cache=pinned_lu)
         # the first is the switch point re-solved pinned (its stability unknown)
         pinned = {id(p.ev) for p in more[1:]}
         points = points + more[1:]
-    lander = Lander(problem, tol, max_iter, grid, pinned)
+    lander = Lander(problem, tol, max_iter, grid, pinned, pinned_lu)
     # land exactly on the turning point
     end = lander.at_h0(points[-2].ev, points[-1].ev, h0_turn)
     points[-1] = CurvePoint(end, points[-1].tangent_u, points[-1].tangent_h0, True, 0)
