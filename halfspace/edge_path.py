@@ -47,8 +47,7 @@ PREDICTOR_POINTS = 3
 #: on the unstable branch, h0 may change this many times ``dh0_max`` per point
 UNSTABLE_DH0_FACTOR = 8.0
 
-__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "pinned_between",
-           "trace_in_radius"]
+__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "trace_in_radius"]
 
 
 class PinnedLU:
@@ -207,7 +206,7 @@ def trace_in_radius(
         if len(points) >= 2 and stable != points[-1].stable:
             # a fold (jump point) between points[-2] and this one: insert it exactly
             points.append(_fold(problem, grid, points[-2].ev, ev, maximum=stable, tol=tol,
-                                max_iter=max_iter, cache=cache))
+                                max_iter=max_iter, cache=cache, extra=(points[-1].ev,)))
         points.append(point)
         past = (past + [(a_new, ev.u, ev.h0, rho)])[-PREDICTOR_POINTS:]
         a = a_new
@@ -221,36 +220,49 @@ def trace_in_radius(
 
 
 class _Segment:
-    """Pinned solves between two pinned states, each guessed from its nearest solved neighbours.
+    """Pinned solves between two pinned states, guessed from the nearest solved states.
 
-    Searches (fold, level) solve at many radii of one segment; as their
-    bracket closes, the guess from the two solved states around the new
-    radius (instead of the segment's ends) is accurate to the bracket's
-    square, so late solves take one or two chord iterations.
+    Searches (fold, level) solve at many radii of one segment. Each guess
+    is the quadratic (Lagrange, in the contact radius, stretched frame)
+    through the three solved states nearest to the new radius: the
+    segment's ends, ``extra`` pinned states of the same branch next to
+    them, and the search's own earlier solves. As the bracket closes the
+    guesses become exact to its cube, so late solves take one or two
+    chord iterations (the linear interpolation of the ends alone misses
+    by ~0.1-1 z0 at the edge).
     """
 
-    def __init__(self, problem, grid, a: Evaluation, b: Evaluation, *, tol, max_iter, cache):
+    def __init__(self, problem, grid, a: Evaluation, b: Evaluation, *, tol, max_iter, cache,
+                 extra: tuple[Evaluation, ...] = ()):
         self.problem, self.grid, self.tol, self.max_iter = problem, grid, tol, max_iter
         self.cache = cache
         self.ea, self.eb = contact_edge_of(a), contact_edge_of(b)
-        self.solved = sorted([(self.ea, a), (self.eb, b)], key=lambda x: x[0])
+        self.solved = [(contact_edge_of(ev), ev) for ev in (a, b, *extra)]
 
     def solve(self, w: float) -> Evaluation:
         edge = self.ea + w * (self.eb - self.ea)
-        below = [x for x in self.solved if x[0] <= edge]
-        above = [x for x in self.solved if x[0] > edge]
-        lo = below[-1] if below else self.solved[0]
-        hi = above[0] if above else self.solved[-1]
-        if lo is hi:
-            lo, hi = self.solved[-2], self.solved[-1]
-        ev = pinned_between(self.problem, self.grid, lo[1], hi[1], (edge - lo[0]) / (hi[0] - lo[0]),
-                            tol=self.tol, max_iter=self.max_iter, cache=self.cache)
-        self.solved = sorted(self.solved + [(contact_edge_of(ev), ev)], key=lambda x: x[0])
+        model = self.grid.at_edge(edge)
+        rho = model.r / edge
+        near = []
+        for x in sorted(self.solved, key=lambda x: abs(x[0] - edge)):
+            if all(abs(x[0] - y[0]) > 1e-12 * edge for y in near):  # distinct nodes
+                near.append(x)
+        near = near[:PREDICTOR_POINTS]
+        radii = [x[0] for x in near]
+        weights = [math.prod((edge - radii[j]) / (radii[i] - radii[j])
+                             for j in range(len(near)) if j != i) for i in range(len(near))]
+        guess_u = sum(wi * _stretched(ev, e, model, rho)
+                      for wi, (e, ev) in zip(weights, near, strict=True))
+        guess_h = sum(wi * ev.h0 for wi, (_, ev) in zip(weights, near, strict=True))
+        ev, _ = _pinned_newton(on_model(self.problem, model), self.grid.edge_index, guess_u,
+                               guess_h, tol=self.tol, max_iter=self.max_iter, cache=self.cache)
+        self.solved.append((edge, ev))
         return ev
 
 
 def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: float,
-          max_iter: int, cache: PinnedLU | None = None) -> CurvePoint:
+          max_iter: int, cache: PinnedLU | None = None,
+          extra: tuple[Evaluation, ...] = ()) -> CurvePoint:
     """The extremum of h0 in the contact radius between two pinned states.
 
     Golden-section search on pinned solves; the fold ends the stable
@@ -259,7 +271,7 @@ def _fold(problem, grid, a: Evaluation, b: Evaluation, *, maximum: bool, tol: fl
     force there (the pull-off at moderate mu) would depend on the step.
     """
     sign = 1.0 if maximum else -1.0
-    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache)
+    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache, extra=extra)
     best = golden_section(segment.solve, 0.0, 1.0, lambda ev: -sign * ev.h0, tol=1e-4)
     return CurvePoint(best, np.zeros(best.model.n), 0.0, True, 0)
 
@@ -275,33 +287,14 @@ def _stretched(ev: Evaluation, edge: float, model, rho: np.ndarray) -> np.ndarra
     return transfer(ev.u, ev.model.r / edge, rho)
 
 
-def pinned_between(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
-                   w: float, *, tol: float, max_iter: int,
-                   cache: PinnedLU | None = None) -> Evaluation:
-    """The pinned-edge equilibrium at ``(1 - w) a_a + w a_b`` (contact radii).
-
-    Guess: the two states interpolated in the stretched coordinate
-    ``rho = r / a`` (each is pinned, so its edge sits at rho = 1).
-    """
-    ea, eb = contact_edge_of(a), contact_edge_of(b)
-    edge = ea + w * (eb - ea)
-    model = grid.at_edge(edge)
-    rho = model.r / edge
-    ua = _stretched(a, ea, model, rho)
-    ub = _stretched(b, eb, model, rho)
-    ev, _ = _pinned_newton(on_model(problem, model), grid.edge_index, ua + w * (ub - ua),
-                           a.h0 + w * (b.h0 - a.h0), tol=tol, max_iter=max_iter, cache=cache)
-    return ev
-
-
 def contact_edge_of(ev: Evaluation) -> float:
     """The pinned edge radius of a state from :func:`trace_in_radius` (ell)."""
     return float(ev.model.r[np.argmin(np.abs(ev.gap - EDGE_GAP))])
 
 
 def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evaluation,
-                h0: float, *, tol: float, max_iter: int,
-                cache: PinnedLU | None = None) -> Evaluation:
+                h0: float, *, tol: float, max_iter: int, cache: PinnedLU | None = None,
+                extra: tuple[Evaluation, ...] = ()) -> Evaluation:
     """The pinned equilibrium with drive ``h0`` between two pinned states.
 
     Regula falsi (Illinois) in the contact radius on ``h0(a)``: pinned
@@ -318,7 +311,7 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
     if hi[1] == 0:
         return b
     side = 0
-    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache)
+    segment = _Segment(problem, grid, a, b, tol=tol, max_iter=max_iter, cache=cache, extra=extra)
     for _ in range(60):
         w = lo[0] - lo[1] * (hi[0] - lo[0]) / (hi[1] - lo[1])
         ev = segment.solve(w)

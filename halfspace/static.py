@@ -74,10 +74,17 @@ class Lander:
         self.cache = FactorCache()
         self.pinned_lu = pinned_lu if pinned_lu is not None else PinnedLU()
 
-    def at_h0(self, a: Evaluation, b: Evaluation, h0: float) -> Evaluation:
+    def at_h0(self, a: Evaluation, b: Evaluation, h0: float,
+              neighbours: tuple[Evaluation, ...] = ()) -> Evaluation:
+        """The equilibrium at ``h0`` between ``a`` and ``b``.
+
+        ``neighbours``: states of the same branch next to them; the pinned
+        ones improve the guesses of the pinned search.
+        """
         if id(a) in self.pinned and id(b) in self.pinned:
+            extra = tuple(e for e in neighbours if id(e) in self.pinned)
             ev = land_pinned(self.problem, self.grid, a, b, h0, tol=self.tol,
-                             max_iter=self.max_iter, cache=self.pinned_lu)
+                             max_iter=self.max_iter, cache=self.pinned_lu, extra=extra)
             self.pinned.add(id(ev))
             return ev
         w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
@@ -152,12 +159,15 @@ def with_levels(lander: Lander, path: list[Evaluation], levels: np.ndarray):
     interpolation; a level that does not converge is left out.
     """
     out = [path[0]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for i, (a, b) in enumerate(zip(path[:-1], path[1:], strict=True)):
         lo, hi = sorted((a.h0, b.h0))
         inside = levels[(levels > lo + 1e-9) & (levels < hi - 1e-9)]
+        # path neighbours (a pinned one cannot be across a jump: the state
+        # on the other side of a jump is out of contact, not pinned)
+        neighbours = tuple(path[j] for j in (i - 1, i + 2) if 0 <= j < len(path))
         for level in sorted(inside, key=lambda x: abs(x - a.h0)):
             try:
-                out.append(lander.at_h0(a, b, level))
+                out.append(lander.at_h0(a, b, level, neighbours))
             except NewtonFailure:
                 continue
         out.append(b)
