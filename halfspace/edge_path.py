@@ -50,6 +50,12 @@ UNSTABLE_DH0_FACTOR = 8.0
 __all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "trace_in_radius"]
 
 
+def _lagrange_weights(nodes: list[float], x: float) -> list[float]:
+    """Weights of the Lagrange polynomial through ``nodes`` evaluated at ``x``."""
+    return [math.prod((x - nodes[j]) / (nodes[i] - nodes[j]) for j in range(len(nodes)) if j != i)
+            for i in range(len(nodes))]
+
+
 class PinnedLU:
     """The latest bordered-Jacobian factorization of the pinned solves.
 
@@ -179,9 +185,7 @@ def trace_in_radius(
         k = grid.edge_index
         prob = on_model(problem, model)
         # predictor: the past points' polynomial in a (Lagrange, up to quadratic)
-        radii = [p[0] for p in past]
-        weights = [math.prod((a_new - radii[j]) / (radii[i] - radii[j])
-                             for j in range(len(past)) if j != i) for i in range(len(past))]
+        weights = _lagrange_weights([p[0] for p in past], a_new)
         guess_u = sum(wi * p[1] for wi, p in zip(weights, past, strict=True))
         guess_h = sum(wi * p[2] for wi, p in zip(weights, past, strict=True))
         cur = points[-1].ev
@@ -248,9 +252,7 @@ class _Segment:
             if all(abs(x[0] - y[0]) > 1e-12 * edge for y in near):  # distinct nodes
                 near.append(x)
         near = near[:PREDICTOR_POINTS]
-        radii = [x[0] for x in near]
-        weights = [math.prod((edge - radii[j]) / (radii[i] - radii[j])
-                             for j in range(len(near)) if j != i) for i in range(len(near))]
+        weights = _lagrange_weights([x[0] for x in near], edge)
         guess_u = sum(wi * _stretched(ev, e, model, rho)
                       for wi, (e, ev) in zip(weights, near, strict=True))
         guess_h = sum(wi * ev.h0 for wi, (_, ev) in zip(weights, near, strict=True))
