@@ -66,6 +66,10 @@ def crack_case(preload: float, speed: float, ratio: float = RATIO, e_inf: float 
         "drive.points": points, "numerics.grid": grid})
 
 
+class StepUnderflow(RuntimeError):
+    """The stepper's step shrank to nothing (see ``RelaxedStart.solve_step``)."""
+
+
 class RelaxedStart(ViscoelasticStepper):
     """The stepper started from the relaxed static state at the first h0.
 
@@ -73,7 +77,13 @@ class RelaxedStart(ViscoelasticStepper):
     undeformed guess, which cannot reach a deep contact; here the static
     E_inf path (halfspace.static, on the stepper's own edge grid) is
     traced from START down to h0, and its state there carries the relaxed
-    history ``v_k = c_k q``.
+    history ``v_k = c_k q``. Accepted states are kept in ``accepted``.
+
+    A guard for a stepper defect on the edge grid (halfspace.viscoelastic,
+    reported in issue 9): the step-error rejection has no lower bound on
+    dt, so where the error estimate does not vanish with dt the step
+    shrinks to zero and the run never ends. A step below ``1e-12`` of the
+    drive raises :class:`StepUnderflow` instead; the states so far remain.
     """
 
     def relaxed(self, h0: float) -> _State:
@@ -83,11 +93,26 @@ class RelaxedStart(ViscoelasticStepper):
                            max_iter=self.max_iter, dh0_max=num.max_drive_step / self.model.z0,
                            grid=self.grid if self.grid.kind == "edge" else None)
         ev = path.approach[-1]
+        self.accepted = [ev]
         return _State(0.0, ev, self.ck[:, None] * ev.q[None, :])
+
+    def solve_step(self, state, dt, h0, guess, cache=None):
+        if dt < 1e-12 * self.t_end:
+            raise StepUnderflow(f"step underflow at h0 = {state.ev.h0 * self.model.z0:.4g} m")
+        return super().solve_step(state, dt, h0, guess, cache)
+
+    def _advance(self, state, coeffs, ev, t):
+        self.accepted.append(ev)
+        return super()._advance(state, coeffs, ev, t)
 
 
 def run_relaxed_start(case: Case) -> dict:
-    """Pull-off (N) and contact radii (m) of one relaxed-start retract."""
+    """Pull-off (N) and contact radii (m) of one relaxed-start retract.
+
+    ``stopped``: the step underflow's message, if the run ended on it; the
+    pull-off is then kept only if the force has risen again by 1 % of it
+    after its minimum (the minimum is behind), else it is NaN.
+    """
     grid = build_grid(case)
     model = grid.model
     mat, num, z0, T = case.material, case.numerics, model.z0, model.time_unit
@@ -97,15 +122,23 @@ def run_relaxed_start(case: Case) -> dict:
         newton_tol=num.newton_tol, max_iter=num.max_iterations, grid=grid)
     tk, hk = case.drive.knots()
     slope = (hk[1] - hk[0]) / (tk[1] - tk[0]) * T / z0
-    t_end = tk[-1] / T
-    records = stepper.run(lambda t: hk[0] / z0 + slope * t, lambda t: slope,
-                          np.array([t_end]), np.array([]), hk[0] / z0)
-    force = np.array([r.ev.force for r in records]) * model.force_unit
-    radius = np.array([contact_radius(r.ev.model.r * model.ell, r.ev.gap[None, :] * z0, z0)[0]
-                       for r in records])
+    stepper.t_end = t_end = tk[-1] / T
+    stopped = ""
+    try:
+        stepper.run(lambda t: hk[0] / z0 + slope * t, lambda t: slope, np.array([t_end]),
+                    np.array([]), hk[0] / z0)
+    except StepUnderflow as exc:
+        stopped = str(exc)
+    states = stepper.accepted
+    force = np.array([ev.force for ev in states]) * model.force_unit
+    radius = np.array([contact_radius(ev.model.r * model.ell, ev.gap[None, :] * z0, z0)[0]
+                       for ev in states])
     i = int(np.argmin(force))
-    return {"pull_off": -float(force[i]), "a_hold": float(radius[0]), "a_pull": float(radius[i]),
-            "h0_pull": float(records[i].ev.h0 * z0), "steps": len(records)}
+    pull = -float(force[i])
+    if stopped and force[-1] - force[i] < 0.01 * pull:
+        pull = float("nan")
+    return {"pull_off": pull, "a_hold": float(radius[0]), "a_pull": float(radius[i]),
+            "h0_pull": float(states[i].h0 * z0), "steps": len(states), "stopped": stopped}
 
 
 def relaxed_pull_off(e_inf: float = E_INF) -> float:
@@ -121,7 +154,7 @@ SETS = {
     # Tabor mu 2.7 relaxed, 1.3 at E_0: cheap on the fixed graded grid
     "stiff": (1e9, "graded", (0.0, -5e-9, -15e-9), (1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2)),
     # mu 12.7 relaxed, 6.1 at E_0: JKR-like at both moduli, on the edge grid
-    "soft": (1e8, "edge", (-10e-9,), (1e-6, 1e-5, 1e-4)),
+    "soft": (1e8, "edge", (-4e-9, -10e-9), (1e-6, 1e-5, 1e-4, 1e-3)),
 }
 
 
@@ -147,7 +180,8 @@ def main() -> None:
             print(f"{preload * 1e9:>8.1f} {speed:>8.0e} {speed * TAU * 1e9:>9.3g} "
                   f"{out['pull_off'] * 1e9:>9.2f} {out['pull_off'] / ref:>9.4f} "
                   f"{out['a_hold'] * 1e9:>9.1f} {out['a_pull'] * 1e9:>9.1f} "
-                  f"{out['h0_pull'] * 1e9:>8.2f} {out['steps']:>6} {wall:>7.1f}", flush=True)
+                  f"{out['h0_pull'] * 1e9:>8.2f} {out['steps']:>6} {wall:>7.1f}  {out['stopped']}",
+                  flush=True)
     if args.full_protocol:
         preload, speed = preloads[-1], 1e-4
         w = time.perf_counter()
