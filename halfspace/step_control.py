@@ -27,6 +27,8 @@ FAILURE_SHRINK = 0.25
 #: smallest drive step (z0) the controller shrinks to: below it a failing
 #: Newton jumps by continuation, and a large error estimate is accepted
 MIN_DH0 = 1e-6
+#: smallest step (model time: the shortest creep time) in a hold
+MIN_DT = 1e-9
 
 
 @dataclass
@@ -97,10 +99,17 @@ class StepControl:
             return True
         return False
 
+    def at_floor(self, rate: float) -> bool:
+        """Whether the step can shrink no further: it moves h0 by at most
+        MIN_DH0 at the drive rate ``rate``, or, in a hold (rate 0), it is at
+        most MIN_DT long. Without a floor a step whose error estimate does not
+        vanish with dt (at a change of reference grid, say) shrank to dt = 0."""
+        return self.dt * rate <= MIN_DH0 if rate > 0 else self.dt <= MIN_DT
+
     def too_large(self, err: float, tol: float, rate: float) -> bool:
-        """Whether an adaptive step with error ``err`` must be redone (not once
-        it moves h0 by less than MIN_DH0 at the drive rate ``rate``)."""
-        return self.adaptive and err > REJECT_FACTOR * tol and self.dt * rate > MIN_DH0
+        """Whether an adaptive step with error ``err`` must be redone (not at
+        the floor, :meth:`at_floor`, where it is taken as it is)."""
+        return self.adaptive and err > REJECT_FACTOR * tol and not self.at_floor(rate)
 
     def reject(self, err: float, tol: float) -> None:
         """Shrink the step after an error ``err`` above the tolerance."""

@@ -53,6 +53,10 @@ def test_halfspace_control_step_factors():
     # a step below MIN_DH0 of drive is accepted whatever its error
     tiny = StepControl(max_dh0=0.5, fixed_dh0=None, dt=1e-7)
     assert not tiny.too_large(100.0, 1.0, 1.0)
+    # in a hold (no drive motion) the floor is a time: 1e-7 is still above it
+    assert tiny.too_large(100.0, 1.0, 0.0)
+    tiny.dt = 1e-10
+    assert not tiny.too_large(100.0, 1.0, 0.0)
     control.reject(100.0, 1.0)
     assert control.dt == pytest.approx(0.2)  # at most five times smaller
     control.accept(0.0, 1.0, restart=False)
