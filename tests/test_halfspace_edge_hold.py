@@ -90,7 +90,8 @@ def test_hold_on_the_moving_grid_agrees_with_the_fixed_grid():
     Measured: 1.7e-4 apart after the first tau, 4.2e-4 at the end, which
     is the two grids' difference of the relaxed state itself (the edge grid
     ends 1.3e-5 from its static E_inf state, the fixed grid 4.3e-4 from it).
-    Bound: 1e-3, twice the grids' difference; an accumulating transfer error would grow with the number of moves.
+    Bound: 1e-3, twice the grids' difference; an accumulating transfer
+    error would grow with the number of moves.
     """
     _, t_e, F_e = hold_run("edge")
     _, t_f, F_f = hold_run("graded")
