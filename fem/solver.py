@@ -19,10 +19,12 @@ from collections.abc import Callable
 
 import numpy as np
 
+from fem.adapt import EdgeMesher, band_for_case, profile_radii, transfer_surface
 from fem.model import build_model
 from fem.newton import NewtonFailure
 from fem.settings import resolve
 from fem.stepping import State, StepSystem
+from fem.traction import sphere_sag
 from vecontact.case import Case
 from vecontact.errors import SolverError
 from vecontact.observables import contact_radius, detect_jumps
@@ -59,6 +61,7 @@ class _Recorder:
         tk, hk = case.drive.knots()
         spacing = case.numerics.profile_spacing
         self.profile_levels = spacing
+        self.profile_r = None  # fixed output radii when the mesh changes (fem/adapt.py)
 
     def nodal(self, state: State):
         m = self.model
@@ -77,6 +80,9 @@ class _Recorder:
                           info.passes if info else 0, info.far_error if info else 0.0,
                           info.contraction if info else 0.0))
         if profile:
+            if self.profile_r is not None:
+                s = transfer_surface(s, m.surface_r, self.profile_r, m.sphere_radius)
+                gap = state.h0 + m.mirror * (sphere_sag(self.profile_r, m.sphere_radius) + s)
             p, _ = m.traction.forces.traction(gap)
             self.prof.append((state.t, state.h0, gap, -m.mirror * s, p))
 
@@ -116,19 +122,28 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     # issue 10 hook: a cantilever or load control wraps the step solve (fem/constraint.py)
     from fem.constraint import solve_constrained
 
+    band = band_for_case(case)  # fem.mesh = "edge": a fine band follows the edge (fem/adapt.py)
     if case.is_constrained:
         return solve_constrained(case, progress=progress, on_step=on_step)
     wall = time.perf_counter()
     res = resolve(case)
     fem, z0 = case.fem, case.forces.z0
-    model = build_model(res.spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
-    system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
-                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
-                        far_tol=fem.far_tol * z0)
+
+    def make_system(spec):
+        model = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
+        return StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
+                          max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                          far_tol=fem.far_tol * z0)
+
     drive = case.drive
+    mesher = band and EdgeMesher(band, res.spec, make_system, z0, static=drive.is_static)
+    system = mesher.system_for(0.0) if mesher else make_system(res.spec)
+    model = system.model
     marks = landmarks(case, extra_h0)
     T = marks[-1] - marks[0]
     rec = _Recorder(case, model, system, z0)
+    if mesher:
+        rec.profile_r = profile_radii(res.spec, model.surface_r)
     spacing = case.numerics.profile_spacing
 
     def is_profile(h0):
@@ -186,6 +201,12 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                         t=t_new, h0=h0_new)
                 level, pos = level + 1, 2 * pos
                 continue
+            if mesher:
+                system, new, redo = mesher.follow(system, state, new)
+                rec.model, rec.system = system.model, system
+                if redo:  # the step is solved again on the mesh of its new edge
+                    state = new
+                    continue
             state = new
             pos += 1
             rec.record(state, info, t_new - rec.rows[-1][0], pos == total and is_profile(h0_new))
@@ -197,17 +218,19 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
             # levels at once, so the tiny steps of a resolved jump end quickly
             while change < fem.gap_tol / 3 and level > 0 and pos % 2 == 0:
                 level, pos, change = level - 1, pos // 2, 2.0 * change
-    return _result(case, res, model, system, rec, n_rejected, time.perf_counter() - wall)
+    return _result(case, res, system.model, system, rec, n_rejected, time.perf_counter() - wall,
+                   mesher)
 
 
-def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
+def _result(case, res, model, system, rec, n_rejected, wall, mesher=None) -> Result:
     rows = np.array(rec.rows)
     t, h0, force, u0, hc, a = (rows[:, i] for i in range(6))
     iters = rows[:, 6].astype(int)
     profiles = None
     if rec.prof:
         profiles = Profiles(
-            r=model.surface_r, t=np.array([p[0] for p in rec.prof]),
+            r=model.surface_r if rec.profile_r is None else rec.profile_r,
+            t=np.array([p[0] for p in rec.prof]),
             h0=np.array([p[1] for p in rec.prof]),
             branch=case.drive.branches(np.array([p[0] for p in rec.prof])),
             gap=np.array([p[2] for p in rec.prof]), deformation=np.array([p[3] for p in rec.prof]),
@@ -237,6 +260,8 @@ def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
         "max_far_error_m": float(rows[:, 12].max()),
         "max_far_contraction": float(rows[:, 13].max()),
     }
+    if mesher:
+        diagnostics.update(mesher.diagnostics())
     return Result(case=case, solver="fem", method=case.fem.method, t=t, h0=h0, force=force, u0=u0,
                   h_center=hc, contact_radius=a, branch=case.drive.branches(t), profiles=profiles,
                   jumps=detect_jumps(t, h0, hc, force, case.forces.z0), diagnostics=diagnostics,

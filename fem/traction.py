@@ -27,6 +27,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 from skfem import FacetBasis
+from skfem.mapping import MappingIsoparametric
 
 from forces import VanDerWaals
 
@@ -37,6 +38,28 @@ def sphere_sag(r: np.ndarray, sphere_radius: float) -> np.ndarray:
     """``R_s - sqrt(R_s^2 - r^2)`` (m) without cancellation."""
     r = np.asarray(r, dtype=float)
     return r**2 / (sphere_radius + np.sqrt(np.maximum(sphere_radius**2 - r**2, 0.0)))
+
+
+class _SurfaceMapping(MappingIsoparametric):
+    """The mesh's P2 mapping with a looser inverse-mapping tolerance.
+
+    scikit-fem's inverse map stops at a Newton change of 1e-12 in
+    reference coordinates (summed over the points of a facet), which
+    round-off alone exceeds for sub-nanometre elements a few hundred nm
+    from the axis (coordinate 3e-7 m times 2e-16 over a 1e-10 m element:
+    ~1e-12). 1e-9 of an element still places the quadrature points to
+    1e-19 m.
+    """
+
+    def invF(self, x, tind=None, newton_max_iters=50, newton_tol=1e-9):
+        return super().invF(x, tind=tind, newton_max_iters=newton_max_iters,
+                            newton_tol=newton_tol)
+
+
+def _mapping(mesh):
+    if getattr(mesh, "affine", True):
+        return None
+    return _SurfaceMapping(mesh, mesh.elem(), mesh.bndelem)
 
 
 class SurfaceTraction:
@@ -63,7 +86,8 @@ class SurfaceTraction:
 
     def __init__(self, basis, facets, dofs, forces: VanDerWaals, sphere_radius: float,
                  mirror: float, intorder: int = 8):
-        fb = FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder)
+        fb = FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder,
+                        mapping=_mapping(basis.mesh))
         nf, nq = fb.dx.shape
         x = np.asarray(fb.global_coordinates())  # (2, nf, nq)
         self.r = x[0].ravel()

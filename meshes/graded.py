@@ -18,7 +18,12 @@ element is larger than the size field
 .. math:: s(x) = \min(s_{max}, s_{pole} + \alpha\, d(x)),
 
 with d the distance to the fine arc segment ``r <= r_fine`` around the
-pole; after each pass the new nodes on the arc are projected radially
+pole. An optional *edge band* (``band_centre``, ``band_half_width``,
+``band_size``) adds a second term ``s_band + alpha d_band(x)``, with
+d_band the distance to the arc segment ``|r - band_centre| <=
+band_half_width``: elements of ``band_size`` along the surface around a
+contact edge, coarsening at the same slope with depth and along the
+surface (fem/adapt.py moves it with the edge). After each pass the new nodes on the arc are projected radially
 onto the circle. The result is deterministic (no random seeds, no
 external mesher), takes about a second for tens of thousands of
 triangles, and keeps the angles bounded (RGB refinement of a good coarse
@@ -59,6 +64,10 @@ class MeshSpec:
         Largest element edge, m (default R_s / 20).
     refinements
         Uniform refinements applied after grading (halve every size).
+    band_centre, band_half_width, band_size
+        Optional edge band (module docstring): surface radius of its
+        centre, half-width along r and element size, m. ``band_size``
+        None means no band.
     """
 
     sphere_radius: float
@@ -67,6 +76,9 @@ class MeshSpec:
     growth: float = 0.2
     max_size: float | None = None
     refinements: int = 0
+    band_centre: float = 0.0
+    band_half_width: float = 0.0
+    band_size: float | None = None
 
     @property
     def largest(self) -> float:
@@ -103,15 +115,32 @@ def _coarse(radius: float, n_arc: int = 16) -> MeshTri:
     return MeshTri(np.ascontiguousarray(p.T * radius), np.ascontiguousarray(t.T.astype(np.int64)))
 
 
-def _arc_distance(x: np.ndarray, radius: float, fine_radius: float) -> np.ndarray:
-    """Distance (m) from points ``x`` (2, n) to the pole arc r <= fine_radius."""
+def _arc_distance(x: np.ndarray, radius: float, fine_radius: float,
+                  start_radius: float = 0.0) -> np.ndarray:
+    """Distance (m) from points ``x`` (2, n) to the arc start_radius <= r <= fine_radius."""
     phi_end = math.asin(min(fine_radius / radius, 1.0))  # angle from the pole
+    phi_start = math.asin(min(max(start_radius, 0.0) / radius, 1.0))
     rho = np.hypot(x[0], x[1])
     phi = np.arctan2(x[0], -x[1])  # 0 at the pole, pi/2 at the equator
-    inside = phi <= phi_end
-    end = np.array([radius * math.sin(phi_end), -radius * math.cos(phi_end)])
-    d_end = np.hypot(x[0] - end[0], x[1] - end[1])
+    inside = (phi <= phi_end) & (phi >= phi_start)
+
+    def to_point(angle):
+        return np.hypot(x[0] - radius * math.sin(angle), x[1] + radius * math.cos(angle))
+
+    d_end = to_point(phi_end) if phi_start == 0.0 else np.minimum(to_point(phi_end),
+                                                                   to_point(phi_start))
     return np.where(inside, np.abs(radius - rho), d_end)
+
+
+def _size_field(spec: MeshSpec, x: np.ndarray) -> np.ndarray:
+    """Target element size (m) at points ``x`` (2, n), centre-origin coordinates."""
+    radius = spec.sphere_radius
+    size = spec.pole_size + spec.growth * _arc_distance(x, radius, spec.fine_radius)
+    if spec.band_size is not None:
+        d = _arc_distance(x, radius, spec.band_centre + spec.band_half_width,
+                          spec.band_centre - spec.band_half_width)
+        size = np.minimum(size, spec.band_size + spec.growth * d)
+    return np.minimum(spec.largest, size)
 
 
 def _arc_nodes(m: MeshTri, radius: float) -> np.ndarray:
@@ -142,8 +171,7 @@ def _graded_linear(spec: MeshSpec) -> MeshTri:
     m = _coarse(radius)
     for _ in range(200):
         centroid = m.p[:, m.t].mean(axis=1)
-        target = np.minimum(spec.largest, spec.pole_size + spec.growth * _arc_distance(
-            centroid, radius, spec.fine_radius))
+        target = _size_field(spec, centroid)
         marked = np.flatnonzero(_edge_lengths(m) > math.sqrt(2.0) * target)
         if marked.size == 0:
             break

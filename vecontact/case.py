@@ -484,6 +484,9 @@ class FemSettings:
     newton_tol: float = 1e-9  # Newton converged when max |du_z| < newton_tol * z0
     max_iterations: int = 60
     surface_order: int = 8  # Gauss order on surface facets
+    mesh: str = "uniform"  # uniform (pole zone) | edge (plus a fine band following the edge)
+    band_element_size: float | None = None  #: m, edge band elements (default min(pole/2, x_edge))
+    band_width: float | None = None  #: m, band half-width along r (default 32 band elements)
 
     METHODS = ("local", "condensed", "newton")
 
@@ -495,6 +498,12 @@ class FemSettings:
         _choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
         _choice("fem.holder", self.holder, ("equator",))
         _choice("fem.method", self.method, self.METHODS)
+        _choice("fem.mesh", self.mesh, ("uniform", "edge"))
+        if self.mesh == "edge" and (self.relaxation != "proportional" or self.method == "newton"):
+            raise CaseError("fem.mesh", "'edge' needs relaxation = 'proportional' and method "
+                            "'local' or 'condensed' (its state transfer is surface-only)")
+        for key in ("band_element_size", "band_width"):
+            _optional_positive(f"fem.{key}", getattr(self, key))
         for key in ("pole_element_size", "max_drive_step", "newton_tol", "far_tol"):
             _positive(f"fem.{key}", getattr(self, key))
         for key in ("fine_radius", "max_element_size", "sphere_radius", "local_gap"):

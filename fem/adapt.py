@@ -1,0 +1,272 @@
+r"""Edge-resolving mesh (``fem.mesh = "edge"``): a fine band that follows the contact edge.
+
+Why: the adhesive zone at a contact edge is ``x_edge = (pi/64) E z0^2 / w``
+wide (0.15 nm at E_inf = 1e8 Pa) while the contact grows to hundreds of
+nm; a uniformly fine pole zone of the contact's size would need ~1e5
+DOFs. Inside the contact, a distance ``>> x_edge`` from the edge, the
+pressure is smooth and the uniform pole size (``pole_element_size``)
+suffices.
+
+Mesh. The graded mesh of :mod:`meshes.graded` plus a band of
+``band_size`` elements along the surface over ``|r - c| <= half_width``
+(coarsening at the mesh's growth slope with depth and along r). The
+band centre ``c`` lives on a lattice ``k * spacing`` (``spacing =
+half_width / 2``), so each mesh is a function of k alone: deterministic,
+and a refinement study compares meshes, not path histories.
+
+Moving it. After every accepted step the contact radius ``a`` (gap <
+1.1 z0, :func:`vecontact.observables.contact_radius`; 0 before contact:
+band at the pole) is compared with ``c``. Within ``spacing`` nothing
+happens (the edge stays at least ``spacing`` inside the band). Beyond:
+
+* the new edge is still inside the old band (the edge drifted): the
+  accepted state is transferred to the mesh centred on the lattice point
+  nearest ``a`` and re-equilibrated there by a zero-length step (the
+  instantaneous, unrelaxed response; the history is kept);
+* it is outside the old band (a jump into contact, resolved only
+  coarsely): the step is redone on the new mesh from the previous state
+  transferred there (before a jump in the surface is smooth).
+
+Transfer. In the proportional law (the default) the whole state is
+surface values (:class:`fem.stepping.SurfaceState`: u_z and the
+displacement-like histories ``w_j``, whose quadrature-point internal
+variables are exactly ``D_1 B w_j``), so transferring the surface fields
+transfers the quadrature-point history of the new mesh exactly up to
+that interpolation. The fields are P2 along the surface and are
+interpolated piecewise quadratically in r through each facet's three
+nodes (:func:`transfer_surface`). Each change records the force on the
+old mesh, the force after transfer and re-equilibration, and the largest
+change of u_z by the re-equilibration (the transfer error that equilibrium
+sees): ``diagnostics["mesh_changes"]``.
+
+Only the surface-only stepping (proportional law, ``local`` or
+``condensed`` method) and unconstrained drives are supported; the case
+layer refuses the rest.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from fem.settings import edge_zone_width
+from meshes.graded import MeshSpec
+from vecontact.errors import CaseError
+from vecontact.observables import contact_radius
+
+__all__ = ["EdgeBand", "EdgeMesher", "band_for_case", "profile_radii", "transfer_surface"]
+
+log = logging.getLogger(__name__)
+
+#: default band element size, in adhesive-zone widths at E_inf (P2: the
+#: uniform 2 nm pole at x_edge = 1.54 nm, 1.3 x_edge, is converged to 0.03 %)
+BAND_SIZE_PER_ZONE = 1.0
+#: default band half-width, in band elements
+BAND_ELEMENTS = 32
+#: meshes (model + factorizations) kept: the edge turns back at the turn
+CACHED_MESHES = 3
+#: redo a step at most this often on successive meshes
+MAX_REDO = 3
+
+
+@dataclass(frozen=True)
+class EdgeBand:
+    """The moving band (module docstring); lengths in m."""
+
+    size: float  #: m, element edge in the band
+    half_width: float  #: m, band extent either side of its centre, along r
+
+    @property
+    def spacing(self) -> float:
+        """Lattice of band centres, m."""
+        return 0.5 * self.half_width
+
+    def centre_for(self, edge: float) -> float:
+        """Lattice centre (m) nearest the contact radius ``edge`` (m)."""
+        return self.spacing * round(max(edge, 0.0) / self.spacing)
+
+    def spec(self, base: MeshSpec, centre: float) -> MeshSpec:
+        return replace(base, band_centre=centre, band_half_width=self.half_width,
+                       band_size=self.size)
+
+
+def band_for_case(case) -> EdgeBand | None:
+    """The case's band (``fem.mesh = "edge"``), or None for the uniform pole mesh."""
+    fem = case.fem
+    if fem.mesh != "edge":
+        return None
+    if case.is_constrained:
+        raise CaseError("fem.mesh", "'edge' is not available with a cantilever or load control")
+    zone = edge_zone_width(case.material.E_inf, case.forces.z0, case.forces.work_of_adhesion)
+    size = fem.band_element_size
+    if size is None:
+        size = min(0.5 * fem.pole_element_size, BAND_SIZE_PER_ZONE * zone)
+    if size > fem.pole_element_size:
+        raise CaseError("fem.band_element_size", f"{size:g} m must not exceed "
+                        f"pole_element_size = {fem.pole_element_size:g} m")
+    half = fem.band_width if fem.band_width is not None else BAND_ELEMENTS * size
+    if half < 4 * size:
+        raise CaseError("fem.band_width", "must cover at least four band elements")
+    return EdgeBand(size / 2**fem.refinements, half)
+
+
+def transfer_surface(values: np.ndarray, r_old: np.ndarray, r_new: np.ndarray,
+                     end_radius: float) -> np.ndarray:
+    """Surface P2 fields ``(..., n_old)`` at the radii ``r_new`` (m).
+
+    ``r_old`` are the sorted surface DOF radii of a mesh: vertex, mid-edge,
+    vertex, ... and a last mid-edge node before the fixed equator vertex at
+    ``end_radius`` (where u_z = 0). Each facet's field is the quadratic
+    through its three nodes (P2 along the facet; the mid node sits at the
+    facet's mid-radius to ~s^2/R_s^2, so Lagrange in r is the P2 field up to
+    that).
+    """
+    values = np.asarray(values, dtype=float)
+    r = np.concatenate((r_old, [end_radius]))
+    v = np.concatenate((values, np.zeros(values.shape[:-1] + (1,))), axis=-1)
+    vert = r[0::2]
+    k = np.clip(np.searchsorted(vert, r_new, side="right") - 1, 0, len(vert) - 2)
+    i0, i1, i2 = 2 * k, 2 * k + 1, 2 * k + 2
+    x0, x1, x2 = r[i0], r[i1], r[i2]
+    x = np.asarray(r_new, dtype=float)
+    l0 = (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
+    l1 = (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
+    l2 = (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1))
+    return v[..., i0] * l0 + v[..., i1] * l1 + v[..., i2] * l2
+
+
+def profile_radii(spec: MeshSpec, surface_r: np.ndarray) -> np.ndarray:
+    """Fixed output radii (m) for profiles of states on different meshes.
+
+    The node spacing of the uniform pole mesh (half a pole element) over
+    the fine zone, then the given mesh's surface radii beyond it.
+    """
+    n = int(math.ceil(spec.fine_radius / (0.5 * spec.pole_size)))
+    inner = np.linspace(0.0, spec.fine_radius, n + 1)
+    return np.concatenate((inner, surface_r[surface_r > spec.fine_radius * (1 + 1e-9)]))
+
+
+@dataclass(frozen=True)
+class MeshChange:
+    """One band move (SI): where, and what the transfer did to the force."""
+
+    t: float  #: s
+    h0: float  #: m
+    edge: float  #: m, contact radius that asked for it
+    centre: float  #: m, the new band centre
+    redo: bool  #: the step was redone on the new mesh
+    force_old: float  #: N, on the old mesh (the accepted state)
+    force_new: float  #: N, on the new mesh after transfer and re-equilibration
+    transfer_change: float  #: m, largest u_z change by the re-equilibration
+    n_dofs: int
+    n_surface: int
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class EdgeMesher:
+    """Moves the band with the contact edge (module docstring).
+
+    Parameters
+    ----------
+    band, base
+        The band and the mesh spec without it.
+    make_system
+        ``spec -> StepSystem`` on a new mesh built from ``spec``.
+    z0
+        m, the force law's range (contact radius level).
+    static
+        Static drive: re-equilibrate with the relaxed modulus.
+    """
+
+    def __init__(self, band: EdgeBand, base: MeshSpec, make_system: Callable, z0: float,
+                 static: bool = False):
+        self.band, self.base, self.make_system, self.z0 = band, base, make_system, z0
+        self.static = static
+        self.centre = 0.0
+        self._cache: OrderedDict = OrderedDict()
+        self.changes: list[MeshChange] = []
+        self.max_dofs = self.max_surface = 0
+        self._redo = 0
+
+    @property
+    def spec(self) -> MeshSpec:
+        return self.band.spec(self.base, self.centre)
+
+    def system_for(self, centre: float):
+        """The step system of the mesh with its band at ``centre`` (cached)."""
+        key = round(centre / self.band.spacing)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        system = self.make_system(self.band.spec(self.base, centre))
+        self._cache[key] = system
+        if len(self._cache) > CACHED_MESHES:
+            self._cache.popitem(last=False)
+        self.max_dofs = max(self.max_dofs, int(system.model.basis.N))
+        self.max_surface = max(self.max_surface, len(system.model.surface))
+        return system
+
+    def edge(self, system, state) -> float:
+        m = system.model
+        gap = state.h0 + m.mirror * (m.surface_sag + system.surface(state))
+        return float(contact_radius(m.surface_r, gap, self.z0)[0])
+
+    def follow(self, system, old, new):
+        """After an accepted step ``old -> new``: ``(system, state, redo)``.
+
+        ``redo``: ``state`` is ``old`` on the new mesh and the step must be
+        solved again; otherwise ``state`` replaces ``new``.
+        """
+        a = self.edge(system, new)
+        if abs(a - self.centre) <= self.band.spacing:
+            self._redo = 0
+            return system, new, False
+        inside_old_band = abs(a - self.centre) <= self.band.half_width
+        redo = not inside_old_band and self._redo < MAX_REDO
+        centre = self.band.centre_for(a)
+        target = self.system_for(centre)
+        base = old if redo else new
+        moved = self.transfer(system, target, base)
+        settled, change = self._equilibrate(target, moved)
+        m_old, m_new = system.model, target.model
+        self.changes.append(MeshChange(
+            t=base.t, h0=base.h0, edge=a, centre=centre, redo=redo,
+            force_old=m_old.traction.total_force(system.surface(base), base.h0),
+            force_new=m_new.traction.total_force(target.surface(settled), settled.h0),
+            transfer_change=change, n_dofs=int(m_new.basis.N), n_surface=len(m_new.surface)))
+        log.debug("edge band: %.4g -> %.4g nm at edge %.4g nm (%s)", self.centre * 1e9,
+                  centre * 1e9, a * 1e9, "redo" if redo else "transfer")
+        self.centre = centre
+        self._redo = self._redo + 1 if redo else 0
+        return target, settled, redo
+
+    def transfer(self, source, target, state):
+        """``state`` of ``source``'s mesh as a state of ``target``'s (not re-equilibrated)."""
+        from fem.stepping import SurfaceState
+
+        a, b = source.model, target.model
+        fields = np.vstack((state.s[None, :], state.w))
+        out = transfer_surface(fields, a.surface_r, b.surface_r, a.sphere_radius)
+        return SurfaceState(state.t, state.h0, out[0], out[1:], target._rebuild)
+
+    def _equilibrate(self, system, state):
+        """Zero-length step on the new mesh: (state, largest u_z change, m)."""
+        if self.static:
+            settled, _ = system.relaxed(state, state.h0)
+        else:
+            settled, _ = system.advance(state, state.t, state.h0)
+        return settled, float(np.max(np.abs(settled.s - state.s)))
+
+    def diagnostics(self) -> dict:
+        return {"mesh": "edge", "band_element_size_m": self.band.size,
+                "band_half_width_m": self.band.half_width,
+                "n_mesh_changes": len(self.changes), "max_dofs": self.max_dofs,
+                "max_surface_dofs": self.max_surface,
+                "mesh_changes": [c.to_dict() for c in self.changes]}
