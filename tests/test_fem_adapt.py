@@ -1,0 +1,135 @@
+"""Edge-resolving FEM mesh (fem/adapt.py): band meshes, state transfer, agreement.
+
+The loop runs at R_s = 1 um instead of 10 um (same case 3 material, force
+law and drive; the edge sweeps 0 -> ~120 nm -> 0 and crosses several band
+positions) so that the pair of runs takes seconds; what is compared is the
+edge mesh against the uniform pole mesh of the same case, which does not
+depend on the radius.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fem.adapt import EdgeBand, band_for_case, transfer_surface
+from fem.model import build_model
+from fem.settings import resolve
+from fem.solver import solve
+from vecontact.case import default_case
+from vecontact.errors import CaseError
+from vecontact.observables import summary
+
+SMALL = {"geometry.radius": 1e-6}
+#: a wide band (spacing 24 nm) keeps the number of mesh changes, and the
+#: run time, small; every change still has the edge inside the band
+WIDE = {"fem.mesh": "edge", "fem.band_width": 48e-9}
+
+
+@pytest.fixture(scope="module")
+def loops():
+    uniform = solve(default_case().with_overrides(SMALL))
+    edge = solve(default_case().with_overrides({**SMALL, **WIDE}))
+    return uniform, edge
+
+
+def test_edge_mesh_matches_uniform_pole_mesh(loops):
+    uniform, edge = loops
+    su, se = summary(uniform), summary(edge)
+    # both meshes resolve the case 3 edge zone (x_edge = 1.5 nm at E_inf; 2 nm
+    # uniform P2 is converged to ~0.03 %): the brief's 0.1 %
+    for key in ("pull_off_force_N", "dissipated_energy_J", "max_contact_radius_m"):
+        assert se[key] == pytest.approx(su[key], rel=1e-3), key
+    assert edge.settings["n_dofs"] != uniform.settings["n_dofs"]
+
+
+def test_force_continuous_across_mesh_changes(loops):
+    _, edge = loops
+    changes = edge.diagnostics["mesh_changes"]
+    assert len(changes) >= 4  # the band moved out and back with the edge
+    step = np.abs(np.diff(edge.force))
+    typical = float(np.median(step[step > 0]))
+    for c in changes:
+        jump = abs(c["force_new"] - c["force_old"])
+        # invisible against the force change of one step that gap_tol allows
+        # (measured ~1e-5 of it): at most 1 % of a typical step
+        assert jump <= 0.01 * typical, c
+        # and the re-equilibration moved the surface by far less than the
+        # Newton tolerance scale of a step (z0 = 0.5 nm)
+        assert c["transfer_change"] < 1e-4 * 0.5e-9, c
+        assert abs(c["edge"] - c["centre"]) <= 0.5 * 24e-9 * (1 + 1e-9)
+
+
+def test_vtk_readable_after_mesh_change(tmp_path):
+    meshio = pytest.importorskip("meshio")
+    from fem.vtk import VtkSeries
+
+    case = default_case().with_overrides(
+        {**SMALL, **WIDE, "drive.start": 2e-9, "drive.turn": -1e-9})
+    # the first and the last step (every = 0), written on different meshes
+    series = VtkSeries(tmp_path / "vtk", every=0, png=False, drive=case.drive)
+    result = solve(case, on_step=series)
+    pvd = series.close()
+    assert result.diagnostics["n_mesh_changes"] >= 1
+    files = sorted((tmp_path / "vtk").glob("step_*.vtu"))
+    meshes = [meshio.read(f) for f in files]
+    assert len({m.points.shape[0] for m in meshes}) == 2 == len(files)
+    for m in meshes:  # each file is self-consistent: its fields live on its own points
+        assert m.point_data["displacement"].shape == (m.points.shape[0], 3)
+    assert all(f.name in pvd.read_text() for f in files)
+
+
+def _surface(radius, band_size, centre=60e-9):
+    case = default_case().with_overrides({"geometry.radius": radius})
+    res = resolve(case)
+    spec = EdgeBand(band_size, 4e-9).spec(res.spec, centre)
+    m = build_model(spec, case.forces, mirror=1.0)
+    return m.surface_r, m.sphere_radius
+
+
+def test_transfer_order_in_the_band():
+    # a crack-tip-like profile (smooth on the scale x_e, sqrt growth beyond),
+    # transferred from band meshes of size h onto a fine one: P2 interpolation
+    # error ~ h^3 where h << x_e
+    x_e, a = 1.0e-9, 60e-9
+
+    def field(r):
+        return np.sqrt(x_e**2 + (r - a) ** 2) * 1e-2
+
+    fine, _ = _surface(1e-6, 0.05e-9)
+    probe = fine[np.abs(fine - a) < 2e-9]
+    errors = []
+    for h in (0.4e-9, 0.2e-9, 0.1e-9):
+        r, end = _surface(1e-6, h)
+        values = np.where(r < 0.5 * end, field(r), 0.0)
+        errors.append(np.max(np.abs(transfer_surface(values, r, probe, end) - field(probe))))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    # P2: order 3 (observed 2.9-3.0); 2.6 leaves room for the mesh grading
+    assert np.all(orders > 2.6), (errors, orders)
+
+
+def test_transfer_is_exact_for_quadratics():
+    r, end = _surface(1e-6, 0.5e-9)
+    keep = r < 0.4 * end
+    values = np.where(keep, 1.0 + r / 1e-7 + (r / 1e-7) ** 2, 0.0)
+    probe = np.linspace(0.0, r[keep][-10], 777)
+    exact = 1.0 + probe / 1e-7 + (probe / 1e-7) ** 2
+    assert np.max(np.abs(transfer_surface(values, r, probe, end) - exact)) < 1e-9 * exact.max()
+
+
+def test_band_defaults_and_checks():
+    case = default_case().with_overrides({"fem.mesh": "edge"})
+    band = band_for_case(case)
+    # min(pole / 2, x_edge(E_inf) = 1.54 nm): 1 nm, half-width 32 elements
+    assert band.size == pytest.approx(1e-9) and band.half_width == pytest.approx(32e-9)
+    soft = default_case().with_overrides({"fem.mesh": "edge", "material.E_inf": 1e8,
+                                          "material.E_0": 1e9})
+    zone = math.pi / 64 * 1e8 * 0.5e-9**2 / soft.forces.work_of_adhesion
+    assert band_for_case(soft).size == pytest.approx(zone)
+    assert band_for_case(default_case()) is None
+    with pytest.raises(CaseError, match="fem.band_element_size"):
+        band_for_case(case.with_overrides({"fem.band_element_size": 3e-9}))
+    with pytest.raises(CaseError, match="fem.mesh"):
+        default_case().with_overrides({"fem.mesh": "edge", "fem.relaxation": "shear"})
