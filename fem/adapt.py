@@ -16,8 +16,11 @@ and a refinement study compares meshes, not path histories.
 
 Moving it. After every accepted step the contact radius ``a`` (gap <
 1.1 z0, :func:`vecontact.observables.contact_radius`; 0 before contact:
-band at the pole) is compared with ``c``. Within ``spacing`` nothing
-happens (the edge stays at least ``spacing`` inside the band). Beyond:
+band at the pole) is compared with ``c``. Within ``TRIGGER * half_width``
+nothing happens (the edge stays a quarter band inside the band). Beyond,
+the band moves to the lattice point nearest ``a + LEAD * half_width``
+toward where the edge went (so it moves about every 1.25 half-widths of
+travel, not every lattice spacing), and:
 
 * the new edge is still inside the old band (the edge drifted): the
   accepted state is transferred to the mesh centred on the lattice point
@@ -54,7 +57,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fem.settings import edge_zone_width
+from fem.settings import ELEMENTS_PER_EDGE_ZONE, edge_zone_width
 from meshes.graded import MeshSpec
 from vecontact.errors import CaseError
 from vecontact.observables import contact_radius
@@ -70,6 +73,11 @@ BAND_SIZE_PER_ZONE = 1.0
 BAND_ELEMENTS = 32
 #: meshes (model + factorizations) kept: the edge turns back at the turn
 CACHED_MESHES = 3
+#: the band moves when the edge is this far from its centre (in half-widths) ...
+TRIGGER = 0.75
+#: ... to a centre this far ahead of the edge (the edge is then within
+#: (LEAD + 1/4) half-widths of the centre, lattice rounding included)
+LEAD = 0.5
 #: redo a step at most this often on successive meshes
 MAX_REDO = 3
 
@@ -109,6 +117,10 @@ def band_for_case(case) -> EdgeBand | None:
     if size > fem.pole_element_size:
         raise CaseError("fem.band_element_size", f"{size:g} m must not exceed "
                         f"pole_element_size = {fem.pole_element_size:g} m")
+    if size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
+        log.warning("fem.band_element_size %.3g m is coarser than %g x the adhesive zone "
+                    "(%.3g m at E_inf): the contact edge is under-resolved", size,
+                    1 / ELEMENTS_PER_EDGE_ZONE, zone)
     half = fem.band_width if fem.band_width is not None else BAND_ELEMENTS * size
     if half < 4 * size:
         raise CaseError("fem.band_width", "must cover at least four band elements")
@@ -225,12 +237,13 @@ class EdgeMesher:
         solved again; otherwise ``state`` replaces ``new``.
         """
         a = self.edge(system, new)
-        if abs(a - self.centre) <= self.band.spacing:
+        half = self.band.half_width
+        if abs(a - self.centre) <= TRIGGER * half:
             self._redo = 0
             return system, new, False
-        inside_old_band = abs(a - self.centre) <= self.band.half_width
+        inside_old_band = abs(a - self.centre) <= half
         redo = not inside_old_band and self._redo < MAX_REDO
-        centre = self.band.centre_for(a)
+        centre = self.band.centre_for(a + math.copysign(LEAD * half, a - self.centre))
         target = self.system_for(centre)
         base = old if redo else new
         moved = self.transfer(system, target, base)

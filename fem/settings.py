@@ -131,7 +131,7 @@ def resolve(case: Case) -> Resolved:
         raise CaseError("fem.max_element_size",
                         f"must be in [pole_element_size, R_s/4 = {implied / 4:g} m]")
     zone = edge_zone_width(case.material.E_inf, z0, case.forces.work_of_adhesion)
-    if fem.pole_element_size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
+    if fem.mesh == "uniform" and fem.pole_element_size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
         log.warning("fem.pole_element_size %.3g m is coarser than %g x the adhesive zone "
                     "(%.3g m at E_inf): the contact edge is under-resolved", fem.pole_element_size,
                     1 / ELEMENTS_PER_EDGE_ZONE, zone)

@@ -23,7 +23,7 @@ from vecontact.errors import CaseError
 from vecontact.observables import summary
 
 SMALL = {"geometry.radius": 1e-6}
-#: a wide band (spacing 24 nm) keeps the number of mesh changes, and the
+#: a wide band (half-width 48 nm) keeps the number of mesh changes, and the
 #: run time, small; every change still has the edge inside the band
 WIDE = {"fem.mesh": "edge", "fem.band_width": 48e-9}
 
@@ -59,7 +59,8 @@ def test_force_continuous_across_mesh_changes(loops):
         # and the re-equilibration moved the surface by far less than the
         # Newton tolerance scale of a step (z0 = 0.5 nm)
         assert c["transfer_change"] < 1e-4 * 0.5e-9, c
-        assert abs(c["edge"] - c["centre"]) <= 0.5 * 24e-9 * (1 + 1e-9)
+        # the band leads the edge by half a half-width (lattice rounding: 1/4)
+        assert abs(c["edge"] - c["centre"]) <= 0.75 * 48e-9 * (1 + 1e-9)
 
 
 def test_vtk_readable_after_mesh_change(tmp_path):
@@ -67,15 +68,16 @@ def test_vtk_readable_after_mesh_change(tmp_path):
     from fem.vtk import VtkSeries
 
     case = default_case().with_overrides(
-        {**SMALL, **WIDE, "drive.start": 2e-9, "drive.turn": -1e-9})
-    # the first and the last step (every = 0), written on different meshes
-    series = VtkSeries(tmp_path / "vtk", every=0, png=False, drive=case.drive)
+        {**SMALL, "fem.mesh": "edge", "fem.band_width": 16e-9, "drive.start": 2e-9,
+         "drive.turn": -1e-9})
+    # every 8th step: the series spans the band at the pole and at the edge
+    series = VtkSeries(tmp_path / "vtk", every=8, png=False, drive=case.drive)
     result = solve(case, on_step=series)
     pvd = series.close()
     assert result.diagnostics["n_mesh_changes"] >= 1
     files = sorted((tmp_path / "vtk").glob("step_*.vtu"))
     meshes = [meshio.read(f) for f in files]
-    assert len({m.points.shape[0] for m in meshes}) == 2 == len(files)
+    assert len({m.points.shape[0] for m in meshes}) >= 2
     for m in meshes:  # each file is self-consistent: its fields live on its own points
         assert m.point_data["displacement"].shape == (m.points.shape[0], 3)
     assert all(f.name in pvd.read_text() for f in files)
