@@ -8,7 +8,8 @@ and returning the same :class:`vecontact.result.Result`. Modules:
 stiffness, strain operator), ``traction`` (gap, surface force, tangent),
 ``model`` (mesh + operators + holder), ``linear`` (bulk factorization
 with the surface Schur complement), ``newton`` (globalized Newton, fast
-and full), ``stepping`` (one step, internal variables), ``solver``
+and full), ``stepping`` (one step, internal variables), ``adapt`` (the
+edge-resolving mesh: a fine band that follows the contact edge), ``solver``
 (drive loop), ``vtk`` (ParaView time series), ``cli``.
 """
 
