@@ -56,10 +56,15 @@ class _SurfaceMapping(MappingIsoparametric):
                             newton_tol=newton_tol)
 
 
-def _mapping(mesh):
-    if getattr(mesh, "affine", True):
-        return None
-    return _SurfaceMapping(mesh, mesh.elem(), mesh.bndelem)
+def _facet_basis(basis, facets, intorder: int) -> FacetBasis:
+    """FacetBasis of the surface; the tolerant mapping only where the default fails."""
+    try:
+        return FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder)
+    except Exception as exc:  # scikit-fem raises a bare Exception here
+        if "didn't converge" not in str(exc) or getattr(basis.mesh, "affine", True):
+            raise
+    mapping = _SurfaceMapping(basis.mesh, basis.mesh.elem(), basis.mesh.bndelem)
+    return FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder, mapping=mapping)
 
 
 class SurfaceTraction:
@@ -86,8 +91,7 @@ class SurfaceTraction:
 
     def __init__(self, basis, facets, dofs, forces: VanDerWaals, sphere_radius: float,
                  mirror: float, intorder: int = 8):
-        fb = FacetBasis(basis.mesh, basis.elem, facets=facets, intorder=intorder,
-                        mapping=_mapping(basis.mesh))
+        fb = _facet_basis(basis, facets, intorder)
         nf, nq = fb.dx.shape
         x = np.asarray(fb.global_coordinates())  # (2, nf, nq)
         self.r = x[0].ravel()
