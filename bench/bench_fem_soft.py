@@ -13,7 +13,8 @@
    whose time must not grow.
 
 Run one at a time on a shared machine, e.g.
-``python bench/bench_fem_soft.py --band-width 16e-9 --refs 1,1 2,4``.
+``python bench/bench_fem_soft.py --refs 1,1 2,4`` (the soft edge run about 4 min
+CPU, the refined half space about 1 min).
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ def _halfspace_row(case, fine_factor, tol_factor):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--band-size", type=float, default=None, help="fem.band_element_size, m")
-    ap.add_argument("--band-width", type=float, default=16e-9, help="fem.band_width, m")
+    ap.add_argument("--band-width", type=float, default=None,
+                    help="fem.band_width, m (default: 16 nm for the soft case)")
     ap.add_argument("--refs", nargs="*", default=["1,1", "2,4"],
                     help="half-space refinements 'f,s' (spacing / f, step_tol / s)")
     ap.add_argument("--uniform", action="store_true")
@@ -80,7 +82,9 @@ def main() -> None:
     ap.add_argument("--no-edge", action="store_true")
     args = ap.parse_args()
     soft = default_case().with_overrides(SOFT)
-    edge = {"fem.mesh": "edge", "fem.band_width": args.band_width}
+    edge = {"fem.mesh": "edge"}
+    if args.band_width is not None:
+        edge["fem.band_width"] = args.band_width
     if args.band_size is not None:
         edge["fem.band_element_size"] = args.band_size
     fem_soft = None if args.no_edge else _fem_row("soft edge", soft.with_overrides(edge))

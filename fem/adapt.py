@@ -69,8 +69,10 @@ log = logging.getLogger(__name__)
 #: default band element size, in adhesive-zone widths at E_inf (P2: the
 #: uniform 2 nm pole at x_edge = 1.54 nm, 1.3 x_edge, is converged to 0.03 %)
 BAND_SIZE_PER_ZONE = 1.0
-#: default band half-width, in band elements
+#: default band half-width: this many band elements, and at least this many
+#: pole elements (16 nm: the soft case 3 then moves its band 18 times, not ~150)
 BAND_ELEMENTS = 32
+POLE_ELEMENTS = 8
 #: meshes (model + factorizations) kept: the edge turns back at the turn
 CACHED_MESHES = 3
 #: the band moves when the edge is this far from its centre (in half-widths) ...
@@ -121,7 +123,8 @@ def band_for_case(case) -> EdgeBand | None:
         log.warning("fem.band_element_size %.3g m is coarser than %g x the adhesive zone "
                     "(%.3g m at E_inf): the contact edge is under-resolved", size,
                     1 / ELEMENTS_PER_EDGE_ZONE, zone)
-    half = fem.band_width if fem.band_width is not None else BAND_ELEMENTS * size
+    half = fem.band_width if fem.band_width is not None else max(
+        BAND_ELEMENTS * size, POLE_ELEMENTS * fem.pole_element_size)
     if half < 4 * size:
         raise CaseError("fem.band_width", "must cover at least four band elements")
     return EdgeBand(size / 2**fem.refinements, half)

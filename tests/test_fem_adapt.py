@@ -124,12 +124,13 @@ def test_transfer_is_exact_for_quadratics():
 def test_band_defaults_and_checks():
     case = default_case().with_overrides({"fem.mesh": "edge"})
     band = band_for_case(case)
-    # min(pole / 2, x_edge(E_inf) = 1.54 nm): 1 nm, half-width 32 elements
+    # min(pole / 2, x_edge(E_inf) = 1.54 nm): 1 nm; half-width 32 band elements
     assert band.size == pytest.approx(1e-9) and band.half_width == pytest.approx(32e-9)
     soft = default_case().with_overrides({"fem.mesh": "edge", "material.E_inf": 1e8,
                                           "material.E_0": 1e9})
     zone = math.pi / 64 * 1e8 * 0.5e-9**2 / soft.forces.work_of_adhesion
     assert band_for_case(soft).size == pytest.approx(zone)
+    assert band_for_case(soft).half_width == pytest.approx(16e-9)  # 8 pole elements
     assert band_for_case(default_case()) is None
     with pytest.raises(CaseError, match="fem.band_element_size"):
         band_for_case(case.with_overrides({"fem.band_element_size": 3e-9}))

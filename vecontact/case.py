@@ -486,7 +486,7 @@ class FemSettings:
     surface_order: int = 8  # Gauss order on surface facets
     mesh: str = "uniform"  # uniform (pole zone) | edge (plus a fine band following the edge)
     band_element_size: float | None = None  #: m, edge band elements (default min(pole/2, x_edge))
-    band_width: float | None = None  #: m, band half-width along r (default 32 band elements)
+    band_width: float | None = None  #: m, band half-width (default max(32 band, 8 pole elements))
 
     METHODS = ("local", "condensed", "newton")
 
