@@ -38,6 +38,7 @@ __all__ = [
     "edge_zone_width",
     "fine_radius_estimate",
     "jkr_contact_radius",
+    "edge_band",
     "resolve",
     "validate",
 ]
@@ -46,6 +47,13 @@ log = logging.getLogger(__name__)
 
 #: the pole element must resolve the force law: at most this many z0
 MAX_POLE_ELEMENT_OVER_Z0 = 4.0
+#: default band element size, in adhesive-zone widths at E_inf (P2: the
+#: uniform 2 nm pole at x_edge = 1.54 nm, 1.3 x_edge, is converged to 0.03 %)
+BAND_SIZE_PER_ZONE = 1.0
+#: default band half-width: this many band elements, and at least this many
+#: pole elements (16 nm: the soft case 3 then moves its band 18 times, not ~150)
+BAND_ELEMENTS = 32
+POLE_ELEMENTS = 8
 
 
 @dataclass(frozen=True)
@@ -83,6 +91,9 @@ class FemSettings:
     max_iterations: int = 60
     surface_order: int = 8  # Gauss order on surface facets
     profile_spacing: float = 2e-9  #: m of h0 between saved profiles
+    mesh: str = "uniform"  # uniform (pole zone) | edge (plus a fine band following the edge)
+    band_element_size: float | None = None  #: m, edge band elements (default min(pole/2, x_edge))
+    band_width: float | None = None  #: m, band half-width (default max(32 band, 8 pole elements))
 
     METHODS = ("local", "condensed", "full")
     #: renamed keys: old -> new (vecontact.validate.settings_from_dict)
@@ -104,6 +115,12 @@ class FemSettings:
         choice("fem.relaxation", self.relaxation, ("proportional", "shear"))
         choice("fem.holder", self.holder, ("equator",))
         choice("fem.method", self.method, self.METHODS)
+        choice("fem.mesh", self.mesh, ("uniform", "edge"))
+        if self.mesh == "edge" and (self.relaxation != "proportional" or self.method == "full"):
+            raise CaseError("fem.mesh", "'edge' needs relaxation = 'proportional' and method "
+                            "'local' or 'condensed' (its state transfer is surface-only)")
+        for key in ("band_element_size", "band_width"):
+            optional_positive(f"fem.{key}", getattr(self, key))
         for key in ("pole_element_size", "max_drive_step", "newton_tol", "far_tol",
                     "profile_spacing"):
             positive(f"fem.{key}", getattr(self, key))
@@ -235,6 +252,29 @@ def _mesh_extent(case: Case) -> tuple[float, float, float]:
 def validate(case: Case) -> None:
     """Whole-case checks of ``[fem]`` (CaseError naming the field), at load time."""
     _mesh_extent(case)
+    edge_band(case)
+
+
+def edge_band(case: Case) -> tuple[float, float] | None:
+    """``(element size, half-width)`` (m) of the edge band of ``fem.mesh = "edge"``
+    (after ``refinements``), or None for the uniform pole mesh (fem/adapt.py)."""
+    fem = case.fem
+    if fem.mesh != "edge":
+        return None
+    if case.is_constrained:
+        raise CaseError("fem.mesh", "'edge' is not available with a cantilever or load control")
+    zone = edge_zone_width(case.material.E_inf, case.forces.z0, case.forces.work_of_adhesion)
+    size = fem.band_element_size
+    if size is None:
+        size = min(0.5 * fem.pole_element_size, BAND_SIZE_PER_ZONE * zone)
+    if size > fem.pole_element_size:
+        raise CaseError("fem.band_element_size", f"{size:g} m must not exceed "
+                        f"pole_element_size = {fem.pole_element_size:g} m")
+    half = fem.band_width if fem.band_width is not None else max(
+        BAND_ELEMENTS * size, POLE_ELEMENTS * fem.pole_element_size)
+    if half < 4 * size:
+        raise CaseError("fem.band_width", "must cover at least four band elements")
+    return size / 2**fem.refinements, half
 
 
 def resolve(case: Case) -> Resolved:
@@ -245,7 +285,8 @@ def resolve(case: Case) -> Resolved:
     fem = case.fem
     implied, fine, largest = _mesh_extent(case)
     zone = edge_zone_width(case.material.E_inf, case.forces.z0, case.forces.work_of_adhesion)
-    if fem.pole_element_size / 2**fem.refinements > zone / ELEMENTS_PER_EDGE_ZONE:
+    if fem.mesh == "uniform" and (fem.pole_element_size / 2**fem.refinements
+                                  > zone / ELEMENTS_PER_EDGE_ZONE):
         log.warning("fem.pole_element_size %.3g m is coarser than %g x the adhesive zone "
                     "(%.3g m at E_inf): the contact edge is under-resolved", fem.pole_element_size,
                     1 / ELEMENTS_PER_EDGE_ZONE, zone)

@@ -21,10 +21,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fem.adapt import EdgeMesher, band_for_case, profile_radii, transfer_surface
 from fem.model import build_model
 from fem.settings import resolve
 from fem.step_control import StepLadder, base_steps
 from fem.stepping import State, StepSystem
+from fem.traction import sphere_sag
 from vecontact.case import Case
 from vecontact.drive import on_level
 from vecontact.errors import NewtonFailure, SolverError
@@ -75,6 +77,7 @@ class _Recorder:
         self.model, self.system, self.z0 = model, system, z0
         self.rows: list[_Row] = []
         self.prof: list[_ProfileRow] = []
+        self.profile_r = None  # fixed output radii when the mesh changes (fem/adapt.py)
 
     def nodal(self, state: State):
         m = self.model
@@ -98,6 +101,9 @@ class _Recorder:
         self.rows.append(_Row(t=state.t, h0=state.h0, force=force, u0=-m.mirror * s[0],
                               h_center=gap[0], contact_radius=a, dt=dt, **newton))
         if profile:
+            if self.profile_r is not None:
+                s = transfer_surface(s, m.surface_r, self.profile_r, m.sphere_radius)
+                gap = state.h0 + m.mirror * (sphere_sag(self.profile_r, m.sphere_radius) + s)
             p, _ = m.traction.forces.traction(gap)
             self.prof.append(_ProfileRow(state.t, state.h0, gap, -m.mirror * s, p))
 
@@ -137,18 +143,26 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
     # issue 10 hook: a cantilever or load control wraps the step solve (fem/constraint.py)
     from fem.constraint import solve_constrained
 
+    band = band_for_case(case)  # fem.mesh = "edge": a fine band follows the edge (fem/adapt.py)
     if case.is_constrained:
         return solve_constrained(case, progress=progress, on_step=on_step)
     wall = time.perf_counter()
     res = resolve(case)
     fem, z0 = case.fem, case.forces.z0
-    model = build_model(res.spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
-    system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
-                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
-                        far_tol=fem.far_tol * z0)
+
+    def make_system(spec):
+        model = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
+        return StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
+                          max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                          far_tol=fem.far_tol * z0)
+
     drive, spacing = case.drive, case.fem.profile_spacing
+    mesher = band and EdgeMesher(band, res.spec, make_system, z0, static=drive.is_static)
+    system = mesher.system_for(0.0) if mesher else make_system(res.spec)
     marks = landmarks(case, extra_h0)
-    rec = _Recorder(model, system, z0)
+    rec = _Recorder(system.model, system, z0)
+    if mesher:
+        rec.profile_r = profile_radii(res.spec, system.model.surface_r)
     state, info = _relaxed_start(system, float(marks[0]), float(drive.h0(marks[0])))
     rec.record(state, info, 0.0, on_level(state.h0, spacing))
     if on_step:
@@ -166,6 +180,12 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                     raise SolverError("fem: Newton did not converge even for the smallest step",
                                       t=t_new, h0=h0_new)
                 continue
+            if mesher:
+                system, new, redo = mesher.follow(system, state, new)
+                rec.model, rec.system = system.model, system
+                if redo:  # the step is solved again on the mesh of its new edge
+                    state = new
+                    continue
             state = new
             ladder.accept(change)
             rec.record(state, info, t_new - rec.rows[-1].t,
@@ -174,7 +194,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
                 on_step(system, state, len(rec.rows) - 1)
             if progress:
                 progress((t_new - marks[0]) / (marks[-1] - marks[0]))
-    return _result(case, res, model, system, rec, ladder.n_rejected, time.perf_counter() - wall)
+    return _result(case, res, system.model, system, rec, ladder.n_rejected,
+                   time.perf_counter() - wall, mesher)
 
 
 def _shortest_relaxation_time(system) -> float:
@@ -212,7 +233,7 @@ def _try_step(system, rec, state, t_new: float, h0_new: float, static: bool):
     return new, info, change
 
 
-def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
+def _result(case, res, model, system, rec, n_rejected, wall, mesher=None) -> Result:
     t, h0, force, u0, hc, a = (rec.column(name) for name in
                                ("t", "h0", "force", "u0", "h_center", "contact_radius"))
     iters = rec.column("iterations")
@@ -221,7 +242,8 @@ def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
     if rec.prof:
         prof_t = np.array([p.t for p in rec.prof])
         profiles = Profiles(
-            r=model.surface_r, t=prof_t, h0=np.array([p.h0 for p in rec.prof]),
+            r=model.surface_r if rec.profile_r is None else rec.profile_r, t=prof_t,
+            h0=np.array([p.h0 for p in rec.prof]),
             branch=case.drive.branches(prof_t),
             gap=np.array([p.gap for p in rec.prof]),
             deformation=np.array([p.deformation for p in rec.prof]),
@@ -251,6 +273,8 @@ def _result(case, res, model, system, rec, n_rejected, wall) -> Result:
         "max_far_error_m": float(rec.column("far_error").max()),
         "max_far_contraction": float(rec.column("contraction").max()),
     }
+    if mesher:
+        diagnostics.update(mesher.diagnostics())
     return Result(case=case, solver="fem", method=case.fem.method, t=t, h0=h0, force=force, u0=u0,
                   h_center=hc, contact_radius=a, branch=case.drive.branches(t), profiles=profiles,
                   jumps=detect_jumps(t, h0, hc, force, case.forces.z0), diagnostics=diagnostics,
