@@ -98,6 +98,8 @@ def _correct(problem, u_pred, h_pred, t_u, t_h, lu, *, tol, max_iter):
     for it in range(1, max_iter + 1):
         ev = problem.evaluate(u, h0)
         g = (t_u @ (u - u_pred)) / n + t_h * (h0 - h_pred)
+        if lu is None:
+            lu = lu_factor(_bordered(problem, ev, t_u, t_h), check_finite=False)
         dz = -lu_solve(lu, np.append(ev.residual, g))
         size = np.abs(dz).max()
         if previous is not None and size > CHORD_CONTRACTION * previous:
@@ -113,6 +115,10 @@ def _correct(problem, u_pred, h_pred, t_u, t_h, lu, *, tol, max_iter):
         if alpha == 1.0 and remaining < tol:
             return problem.evaluate(u, h0), it
         previous = size if alpha == 1.0 else None
+        if alpha < 1.0:
+            # damped: the chord matrix is off here (near a fold a stale one
+            # throws every step against the gap limit); refactor at the new point
+            lu = None
     raise NewtonFailure("continuation corrector did not converge")
 
 
@@ -168,6 +174,10 @@ def trace(
     (``point.ev.model``).
     """
     t_u, t_h, lu = _tangent(problem, start, np.zeros(start.model.n), float(direction))
+    # again with that tangent as the border: the first one is bordered by
+    # (0, 1), i.e. it is the fixed-h0 Jacobian, singular at a fold, and as
+    # the first chord matrix it threw the corrector off near one
+    t_u, t_h, lu = _tangent(problem, start, t_u, t_h)
     points = [CurvePoint(start, t_u, t_h, True, 0)]
     while len(points) < max_points:
         cur = points[-1]
@@ -205,12 +215,25 @@ def land(problem: StepProblem, points: list[CurvePoint], j: int, h0: float, *, t
 
     Newton from the linear interpolation of the two points (clipped to
     the segment), on the grid of point j; returns what
-    :func:`~halfspace.equilibrium.newton` does.
+    :func:`~halfspace.equilibrium.newton` does. Near a fold the Jacobian
+    at fixed h0 is nearly singular, and the interpolated guess's residual
+    along the soft mode can throw Newton out of its narrow basin; the
+    traced points themselves are converged on the curve, so Newton is
+    then retried from point j and from point j-1, each on its own grid,
+    each with the non-monotone retry of :func:`~halfspace.equilibrium.newton`.
     """
     a, b = points[j - 1].ev, points[j].ev
     w = (h0 - a.h0) / (b.h0 - a.h0) if b.h0 != a.h0 else 1.0
-    model, guess = between(a, b, float(np.clip(w, 0.0, 1.0)))
-    return newton(problem.moved(model), guess, h0, tol=tol, max_iter=max_iter)
+    starts = (between(a, b, float(np.clip(w, 0.0, 1.0))), (b.model, b.u), (a.model, a.u))
+    failures = []
+    for model, guess in starts:
+        try:
+            return newton(problem.moved(model), guess, h0, tol=tol, max_iter=max_iter,
+                          retry=True)
+        except NewtonFailure as exc:
+            failures.append(str(exc))
+    raise NewtonFailure("landing failed from the interpolated guess and from both ends: "
+                        + " | ".join(failures))
 
 
 def between(a: Evaluation, b: Evaluation, w: float):

@@ -205,6 +205,7 @@ def newton(
     tol: float,
     max_iter: int,
     cache: FactorCache | None = None,
+    retry: bool = False,
 ) -> tuple[Evaluation, dict]:
     """Damped Newton for ``F(u; h0) = 0`` from the guess ``u``.
 
@@ -223,12 +224,32 @@ def newton(
     ------
     NewtonFailure
         No convergence within ``max_iter`` iterations, or the line search
-        failed with a fresh Jacobian.
+        failed with a fresh Jacobian; with ``retry``, in both attempts: the
+        modified Newton below, then :func:`_newton_nonmonotone` from the
+        same guess. The retry is for landing on a traced curve, whose
+        solution is known to exist; a drive step keeps the plain failure,
+        which is how the stepper finds a fold (a Newton that converges
+        across one puts the jump inside the step, located to a step).
     """
     cache = cache if cache is not None else FactorCache()
     ev = problem.evaluate(u, h0)
     if not np.all(ev.gap > 0):
         raise NewtonFailure("the initial guess closes the gap")
+    try:
+        return _newton_monotone(problem, ev, h0, tol=tol, max_iter=max_iter, cache=cache)
+    except NewtonFailure as exc:
+        if not retry:
+            raise
+        first = exc
+    try:
+        return _newton_nonmonotone(problem, ev, h0, tol=tol, max_iter=max_iter, cache=cache)
+    except NewtonFailure as exc:
+        raise NewtonFailure(f"{first}; non-monotone retry: {exc}") from None
+
+
+def _newton_monotone(problem: StepProblem, ev: Evaluation, h0: float, *, tol: float,
+                     max_iter: int, cache: FactorCache) -> tuple[Evaluation, dict]:
+    """The modified Newton of :func:`newton` from the evaluated guess ``ev``."""
     merit = ev.residual @ ev.residual  # Armijo on |F|_2^2: Newton is a descent direction
     fresh = cache.lu is None or cache.lu[0].shape[0] != len(ev.u)  # none, or another grid's
     if fresh:
@@ -270,3 +291,51 @@ def newton(
             fresh = True
     norm = np.abs(ev.residual).max()
     raise NewtonFailure(f"no convergence in {max_iter} iterations (|F| = {norm:.3g})")
+
+
+#: iterates whose largest |F|^2 a non-monotone step must improve on
+NONMONOTONE_MEMORY = 5
+#: the non-monotone retry gives up when, after this many iterations, its
+#: best |F|^2 has not fallen below 1e-2 of the guess's (no solution nearby)
+NONMONOTONE_PATIENCE = 12
+
+
+def _newton_nonmonotone(problem: StepProblem, ev: Evaluation, h0: float, *, tol: float,
+                        max_iter: int, cache: FactorCache) -> tuple[Evaluation, dict]:
+    """Newton with a fresh Jacobian each iteration and a non-monotone line search.
+
+    The retry of :func:`newton`. Close to a fold the Jacobian is nearly
+    singular (smallest singular value ~1e-3 against ~1 for the next one),
+    and full Newton steps raise |F| for an iteration or two on their way to
+    quadratic convergence; the monotone Armijo test then damps every step
+    and the iteration crawls (measured: a soft SLS retract at E_inf = 1e8,
+    60 damped iterations without convergence where 8 full steps converge
+    to round-off). A step is accepted here when it improves on the largest
+    |F|^2 of the last ``NONMONOTONE_MEMORY`` iterates (Grippo, Lampariello
+    and Lucidi, SIAM J. Numer. Anal. 23, 1986), gaps kept positive as in
+    the first attempt.
+    """
+    merits = [float(ev.residual @ ev.residual)]
+    for it in range(1, max_iter + 1):
+        cache.factor(problem.jacobian(ev)[0])
+        du = -lu_solve(cache.lu, ev.residual)
+        size = np.abs(du).max()
+        alpha = max_step_fraction(ev.gap, du)
+        reference = max(merits[-NONMONOTONE_MEMORY:])
+        for _ in range(40):
+            trial = problem.evaluate(ev.u + alpha * du, h0)
+            trial_merit = float(trial.residual @ trial.residual)
+            if trial_merit <= (1 - 1e-4 * alpha) * reference:
+                break
+            alpha *= 0.5
+        else:
+            raise NewtonFailure(f"line search failed (|F| = {np.abs(ev.residual).max():.3g})")
+        ev = trial
+        merits.append(trial_merit)
+        # fresh Jacobian: the next update is far smaller than this one
+        if alpha == 1.0 and size < tol and np.abs(ev.residual).max() < tol:
+            return ev, _info(it, ev, cache)
+        if it >= NONMONOTONE_PATIENCE and min(merits) > 1e-2 * merits[0]:
+            break
+    norm = np.abs(ev.residual).max()
+    raise NewtonFailure(f"no convergence in {it} iterations (|F| = {norm:.3g})")

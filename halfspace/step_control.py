@@ -38,6 +38,7 @@ class StepStats:
     n_rejected: int = 0  #: steps redone (failed, too large an error, edge off the band)
     n_newton: int = 0  #: Newton iterations of the accepted steps
     n_continuation_jumps: int = 0  #: folds crossed by continuation
+    n_continued_steps: int = 0  #: steps near a fold solved by continuation (no jump)
     n_failed_newton: int = 0  #: step solves that failed
     n_grid_moves: int = 0  #: states moved to another grid (edge grid)
     n_edge_misses: int = 0  #: steps redone because the edge left the band centre
@@ -115,10 +116,22 @@ class StepControl:
         """Shrink the step after an error ``err`` above the tolerance."""
         self.dt *= max(0.2, 0.9 * math.sqrt(tol / err))
 
-    def accept(self, err: float, tol: float, restart: bool) -> None:
+    def accept(self, err: float, tol: float, restart: bool, rate: float = 0.0) -> None:
         """Size the next step after an accepted one (``restart``: at a
-        corner or after a jump, where the extrapolation starts over)."""
+        corner or after a jump, where the extrapolation starts over).
+
+        The error estimate does not take a step of the drive ``rate`` below
+        the floor (:meth:`at_floor`): close to a fold it grows as the
+        distance to the fold shrinks, and steps sized by it alone approached
+        the fold without ever crossing it (a soft SLS retract took thousands
+        of steps within 1e-7 z0 of its jump out). At the floor the step
+        crosses the fold and the failing Newton there jumps."""
         if not self.adaptive:
             return
         grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
-        self.dt = self.dt * (0.5 if restart else grow)
+        if restart:
+            self.dt *= 0.5
+        elif grow < 1.0 and rate > 0:
+            self.dt = max(self.dt * grow, min(self.dt, MIN_DH0 / rate))
+        else:
+            self.dt *= grow

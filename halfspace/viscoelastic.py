@@ -302,7 +302,14 @@ class ViscoelasticStepper:
         return grid.at_edge(target)
 
     def _jump(self, state: _State, dt: float, h0_next: float):
-        """Carry the state across a fold of the step problem by continuation."""
+        """Carry the state across a fold of the step problem by continuation.
+
+        Returns ``(problem, coeffs, ev, info, crossed)``. ``crossed`` is False
+        when the traced curve reaches ``h0_next`` without passing a fold: a
+        step that fixed-h0 Newton failed only because the Jacobian is nearly
+        singular close to a fold (not a jump: the extrapolation and the step
+        size carry on).
+        """
         problem, coeffs = self._problem(state, dt)
         # for dt -> 0 the current state solves the step problem at its own h0
         # (u_hist - c_eff q -> u): start there, even if it sits on the fold
@@ -319,6 +326,7 @@ class ViscoelasticStepper:
         def passed_or_contact(point) -> bool:
             return passed(point) or contact_edge(point.ev) >= A_SWITCH * moving.min_scale
 
+        crossed = True
         if pushing and not into_contact:
             # in contact and pushing in: the contact spreads (a step too long
             # for Newton right after a jump in, with fixed drive steps)
@@ -335,11 +343,12 @@ class ViscoelasticStepper:
             else:
                 ev, info = land(problem, points, len(points) - 1, h0_next, tol=self.newton_tol,
                                 max_iter=self.max_iter)
+            crossed = into_contact or not all(point.stable for point in points)
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
             state = self.moved(state, ev.model)
             problem, coeffs, ev, info = self.solve_step(state, dt, h0_next, ev.u)
-        return problem, coeffs, ev, info
+        return problem, coeffs, ev, info, crossed
 
     def _spread(self, problem: StepProblem, touched: Evaluation, passed, h0_next: float):
         """Jump into contact, on from first touch: the contact spreading.
@@ -424,9 +433,12 @@ class ViscoelasticStepper:
                     f"continuation failed too ({exc2})",
                     t=start.t * si[0], h0=start.ev.h0 * si[1],
                 ) from None
-            stats.n_continuation_jumps += 1
             cache.lu = None
-            return (*step, True)
+            if step[-1]:
+                stats.n_continuation_jumps += 1
+            else:
+                stats.n_continued_steps += 1
+            return step
 
     def run(
         self,
@@ -457,6 +469,7 @@ class ViscoelasticStepper:
         edges: list[tuple[float, float]] = []  # (t, contact radius) of the last steps
         hint: list[tuple[float, float]] = []  # (t_new, edge) of a retry after an edge miss
         misses = 0  # retries of this step because the edge left the band centre
+        stay = False  # retry this step on the current grid
         k_break = 0
         while state.t < t_end * (1 - 1e-14):
             while breaks[k_break] <= state.t * (1 + 1e-14):
@@ -465,13 +478,17 @@ class ViscoelasticStepper:
             dt = control.propose(rate, state.t, float(breaks[k_break]))
             t_new = state.t + dt
             h0_new = float(h0_of_t(t_new))
-            model = self._grid_for_step(state, edges + hint, t_new)
+            # a step that failed on a moved grid is retried on the state's own:
+            # close to a fold the transfer's error lies along the soft mode
+            model = state.ev.model if stay else self._grid_for_step(state, edges + hint, t_new)
             start = self.moved(state, model)
             guess, linear = self._prediction(past, state, start, model, t_new, h0_new)
             step = self._solve_or_jump(start, dt, h0_new, guess, cache, control, rate, stats,
                                        (to_si_time, to_si_length))
             if step is None:
+                stay = start is not state
                 continue
+            stay = False
             _, coeffs, ev, info, jumped = step
             a_new = None if jumped or misses >= MAX_BAND_MISSES else self._edge_left_band(ev, model)
             if a_new is not None:  # redo the step on a grid at the new edge
@@ -502,6 +519,6 @@ class ViscoelasticStepper:
             state = self._advance(start, coeffs, ev, t_new)
             if progress is not None:
                 progress(state.t / t_end)
-            control.accept(err, tol, restart)
+            control.accept(err, tol, restart, rate)
         stats.n_factorizations = cache.n_factorizations
         return records, stats

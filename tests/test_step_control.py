@@ -76,3 +76,26 @@ def test_halfspace_fixed_steps_do_not_adapt():
     control.accept(100.0, 1.0, restart=True)
     assert control.dt == pytest.approx(0.025) and not control.too_large(100.0, 1.0, 4.0)
     assert not control.after_failure(rate=4.0) and math.isclose(control.dt, 0.025)
+
+
+
+def test_halfspace_steps_do_not_shrink_below_the_floor():
+    """Close to a fold the error estimate grows as the distance to it shrinks;
+    steps sized by it alone approached the fold forever (a soft SLS retract
+    took thousands of steps within 1e-7 z0 of its jump out). An accepted
+    step's error no longer takes the next one below the floor MIN_DH0, where
+    a failing Newton jumps instead."""
+    from halfspace.step_control import MIN_DH0
+
+    control = StepControl.start(max_dh0=0.5, fixed_dh0=None, rate=2.0, t_end=10.0)
+    for _ in range(40):  # error estimates of 100 tolerances: each accept shrinks 0.3x
+        control.accept(100.0, 1.0, restart=False, rate=2.0)
+    assert control.dt == pytest.approx(MIN_DH0 / 2.0)
+    assert control.at_floor(2.0) and not control.too_large(100.0, 1.0, 2.0)
+    assert not control.after_failure(rate=2.0)  # at the floor: a jump
+    control.accept(0.0, 1.0, restart=False, rate=2.0)
+    assert control.dt == pytest.approx(MIN_DH0)  # growth is unchanged
+    # a step already below the floor (after a jump) is not raised by a large error
+    control.dt = 0.1 * MIN_DH0
+    control.accept(100.0, 1.0, restart=False, rate=2.0)
+    assert control.dt == pytest.approx(0.1 * MIN_DH0)
