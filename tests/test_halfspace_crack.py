@@ -11,6 +11,7 @@ speeds, preloads and a softer material.
 """
 
 import functools
+import math
 
 import pytest
 
@@ -71,3 +72,31 @@ def test_enhancement_rises_with_speed_toward_the_crack_limit():
     assert 1.3 < values[0] < values[1]
     assert values[1] < RATIO * 1.01
     assert values[1] > 0.9 * RATIO
+
+
+def test_soft_contact_retract_gets_through_its_jump_out():
+    """A soft SLS (E_inf = 1e8 Pa: Tabor mu 12.7 relaxed, 6.1 at E_0, edge
+    grid): approach to -4 nm, hold 50 tau, retract at 1 um/s to 40 nm.
+
+    The neck peels slowly after the pull-off and the contact jumps out near
+    h0 = 20 nm, at a fold where the Newton matrix at fixed h0 is nearly
+    singular. This run used to end there in a SolverError (the trace's
+    first chord matrix was that singular matrix) or crawl toward the fold
+    in steps of 1e-9 z0. Bounds: the enhancement lies between the relaxed
+    pull-off (about 1.005 of JKR at this mu) and the crack limit E_0/E_inf
+    = 3 (measured 2.19 of JKR); the contact is lost before the end of the
+    drive; one jump in and one out.
+    """
+    e_inf = 1e8
+    points = [[0.0, 10e-9], [1.4e-3, -4e-9], [1.4e-3 + 50 * TAU, -4e-9],
+              [1.4e-3 + 50 * TAU + 44e-9 / 1e-6, 40e-9]]
+    case = default_case().with_overrides({
+        "material.E_inf": e_inf, "material.E_0": RATIO * e_inf, "material.tau": TAU,
+        "drive.points": points, "numerics.grid": "edge"})
+    res = halfspace.solve(case)
+    gamma = case.forces.hamaker / (16 * math.pi * case.forces.z0**2)  # J/m^2: work of adhesion / 2
+    jkr = 1.5 * math.pi * case.geometry.radius * gamma
+    enhancement = pull_off_force(res) / jkr
+    assert 1.05 < enhancement < RATIO
+    assert res.contact_radius[-1] == 0.0
+    assert res.diagnostics["n_continuation_jumps"] == 2
