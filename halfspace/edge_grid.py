@@ -84,6 +84,17 @@ class EdgeGridSpec:
     extent: float
     pre_scale: float
     band: int = BAND
+    #: widths (ell) of the fine bands inside and outside the edge (None:
+    #: ``band`` fine spacings each); fixed lengths, so that refining ``fine``
+    #: refines the grid instead of narrowing the bands
+    inner_width: float | None = None
+    outer_width: float | None = None
+    #: spacing growth per unit distance from the band inside and outside
+    #: (None: ``growth - 1``), the outer one up to ``crack_zone`` contact
+    #: radii from the edge (the crack-tip field), ``growth - 1`` beyond
+    inner_slope: float | None = None
+    outer_slope: float | None = None
+    crack_zone: float = math.inf
 
     def __post_init__(self) -> None:
         if not (self.fine > 0 and self.growth > 1 and self.extent > 0 and self.pre_scale > 0):
@@ -94,9 +105,10 @@ def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
     """Nodes in units of ``a_ref`` with the edge at ``rho = 1`` (from 0).
 
     Marching with the spacing field ``min(edge, neck)``: ``edge`` is the
-    fine spacing on ``band`` nodes each side of ``rho = 1``, growing by
-    ``growth`` per node away from it (inside capped at ``interior =
-    INTERIOR_PER_GROWTH (growth - 1)``); ``neck`` keeps the precontact
+    fine spacing on a band each side of ``rho = 1`` (``band`` nodes, or
+    the spec's widths), growing linearly with the distance from it
+    (slope ``growth - 1``, or the spec's slopes; inside capped at
+    ``interior = INTERIOR_PER_GROWTH (growth - 1)``); ``neck`` keeps the precontact
     resolution ``interior pre_scale`` up to ``pre_scale`` and grows beyond.
     Covers ``rho <= REBUILD extent / a_ref`` so that every scale down to
     ``a_ref / REBUILD`` (below the rung's lower end) still reaches the extent. A loop over nodes, run
@@ -105,14 +117,21 @@ def reference_nodes(spec: EdgeGridSpec, a_ref: float) -> np.ndarray:
     eps = spec.fine / a_ref
     g = spec.growth - 1.0
     interior = INTERIOR_PER_GROWTH * g
-    band = spec.band * eps
+    band_in = spec.band * eps if spec.inner_width is None else spec.inner_width / a_ref
+    band_out = spec.band * eps if spec.outer_width is None else spec.outer_width / a_ref
+    slope_in = g if spec.inner_slope is None else spec.inner_slope
+    slope_out = g if spec.outer_slope is None else spec.outer_slope
+    zone = spec.crack_zone
     neck = interior * spec.pre_scale / a_ref
     r_neck = spec.pre_scale / a_ref
 
     def spacing(rho: float) -> float:
-        edge = eps + g * max(0.0, abs(rho - 1.0) - band)
+        d = abs(rho - 1.0)
         if rho < 1.0:
-            edge = min(edge, max(eps, interior))
+            edge = min(eps + slope_in * max(0.0, d - band_in), max(eps, interior))
+        else:
+            edge = (eps + slope_out * max(0.0, min(d, zone) - band_out)
+                    + g * max(0.0, d - max(zone, band_out)))
         return min(edge, max(neck + g * max(0.0, rho - r_neck), eps))
 
     inward = [1.0]
@@ -280,33 +299,43 @@ class MovingGrid:
 
     kind = "edge"
 
-    def __init__(self, spec: EdgeGridSpec, build) -> None:
+    def __init__(self, spec: EdgeGridSpec, build, search_spec: EdgeGridSpec | None = None,
+                 spec_from: float = 0.0) -> None:
         self.spec, self._build = spec, build
+        #: the spec of :meth:`model_for` (states found by stepping or arclength:
+        #: the approach before and around the first touch) and of
+        #: :meth:`at_edge` on rungs below ``spec_from`` (ell); ``spec`` serves
+        #: :meth:`at_edge` (the contact curve pinned on the edge) above
+        self.search_spec = search_spec if search_spec is not None else spec
+        self.spec_from = spec_from
         self.n_remeshes = 0
         self.n_kernel_builds = 0
         self.max_nodes = 0
         self._ref_scale = NECK_START  # a_ref of the current reference operators
         self._ref: Model | None = None
-        self._refs: dict[int, tuple] = {}  # rung -> (rho, reference model), LRU order
-        self.model = self._at(NECK_START, rebuild=True)
+        self._key: tuple | None = None  # (spec, rung) of the current reference
+        #: (spec, rung) -> (rho, reference model), LRU order
+        self._refs: dict[tuple, tuple] = {}
+        self.model = self._at(NECK_START, rebuild=True, spec=self.search_spec)
 
-    def _at(self, scale: float, rebuild: bool) -> Model:
-        if rebuild:
-            rung = _rung(scale)
-            if rung not in self._refs:
-                ref_scale = NECK_START * REBUILD**rung
-                rho = reference_nodes(self.spec, ref_scale)
+    def _at(self, scale: float, rebuild: bool, spec: EdgeGridSpec) -> Model:
+        key = (id(spec), _rung(scale))
+        if rebuild or key != self._key:
+            if key not in self._refs:
+                ref_scale = NECK_START * REBUILD**key[1]
+                rho = reference_nodes(spec, ref_scale)
                 ref = replace(self._build(ref_scale * rho), band_centre=ref_scale)
-                self._refs[rung] = (rho, ref)
+                self._refs[key] = (rho, ref)
                 self.n_kernel_builds += 1
                 self.max_nodes = max(self.max_nodes, ref.n)
                 if len(self._refs) > CACHED_RUNGS:
                     self._refs.pop(next(iter(self._refs)))
-            self._refs[rung] = self._refs.pop(rung)  # most recently used last
+            self._refs[key] = self._refs.pop(key)  # most recently used last
             #: reference nodes in units of the edge radius (edge at rho = 1)
-            self.rho, self._ref = self._refs[rung]
+            self.rho, self._ref = self._refs[key]
             self.edge_index = int(np.flatnonzero(self.rho == 1.0)[0])
             self._ref_scale = self._ref.band_centre
+            self._key = key
         return self._ref.scaled(scale / self._ref_scale)
 
     @property
@@ -321,7 +350,9 @@ class MovingGrid:
 
     def at_edge(self, a: float) -> Model:
         """The grid with its band centre (node ``edge_index``) at radius ``a``."""
-        self.model = self._at(a, rebuild=_rung(a) != _rung(self._ref_scale))
+        ref_scale = NECK_START * REBUILD ** _rung(a)
+        spec = self.spec if ref_scale >= self.spec_from else self.search_spec
+        self.model = self._at(a, rebuild=False, spec=spec)
         return self.model
 
     def model_for(self, ev) -> Model:
@@ -337,9 +368,9 @@ class MovingGrid:
         tol = DRIFT * self.spec.fine * lam / self._ref_scale
         if not contact:
             tol = max(tol, PRE_DRIFT * lam)
-        if abs(target - lam) <= tol:
+        if abs(target - lam) <= tol and self._key[0] == id(self.search_spec):
             return self.model
-        self.model = self._at(target, rebuild=_rung(target) != _rung(self._ref_scale))
+        self.model = self._at(target, rebuild=False, spec=self.search_spec)
         self.n_remeshes += 1
         return self.model
 

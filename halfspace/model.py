@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import brentq
@@ -409,8 +409,39 @@ def edge_grid_spec(case: Case):
                                case.work_of_adhesion, case.material.E_inf)
     _, r_max_auto = _default_extent(case)
     extent = num.r_max if num.r_max is not None else max(r_max_auto, 3 * a_max)
-    return EdgeGridSpec(fine=fine / ell, growth=max(num.growth, 1.02), extent=extent / ell,
-                        pre_scale=PRE_SCALE)
+    growth = max(num.growth, 1.02)
+    if not case.drive.is_static:
+        return EdgeGridSpec(fine=fine / ell, growth=growth, extent=extent / ell,
+                            pre_scale=PRE_SCALE)
+    x_edge = edge_zone_width(case.material.E_inf, z0, case.work_of_adhesion) / ell
+    return EdgeGridSpec(fine=fine / ell, growth=growth, extent=extent / ell, pre_scale=PRE_SCALE,
+                        inner_width=STATIC_INNER_WIDTH * x_edge,
+                        outer_width=STATIC_OUTER_WIDTH * x_edge,
+                        inner_slope=STATIC_INNER_SLOPE * (growth - 1),
+                        outer_slope=STATIC_OUTER_SLOPE * (growth - 1),
+                        crack_zone=STATIC_CRACK_ZONE)
+
+
+#: Static curves resolve the crack-tip field of a JKR-like edge more finely than
+#: the time stepper (whose cost per step is the dense LU, and whose accuracy is
+#: set by its steps): the pull-off error of the default 24-node band with slope
+#: growth - 1 on both sides was 6e-4 at mu = 270 (docs/halfspace.md), almost all
+#: of it from the opening outside the edge, where the gap grows like sqrt(d) and
+#: the attraction p(h(r)) decays slowly and steeply curved (d^-1.5); refining
+#: the interior or the far field changed it by < 2e-6. Widths in x_edge(E)
+#: (fixed lengths: refining numerics.dr keeps them), slopes relative to growth - 1.
+STATIC_INNER_WIDTH = 6.0
+STATIC_OUTER_WIDTH = 48.0
+STATIC_INNER_SLOPE = 0.5
+STATIC_OUTER_SLOPE = 0.25
+#: contact radii from the edge over which the outer slope applies
+STATIC_CRACK_ZONE = 0.03
+#: the static curve resolves the crack tip on rungs (reference contact radii)
+#: from this fraction of the JKR pull-off radius: smaller contacts lie on the
+#: unstable branch below the jump out (JKR fixed grips: 0.48 of it), which only
+#: carries the trace there, and on them the fine grading would cost one
+#: operator build per rung (a factor 3 in radius) down to a few x_edge
+STATIC_SPEC_FROM = 0.2
 
 
 def profile_radii(case: Case) -> np.ndarray:
@@ -438,4 +469,14 @@ def build_grid(case: Case):
     if not uses_edge_grid(case):
         return FixedGrid(build_model(case))
     spec = edge_grid_spec(case)
-    return MovingGrid(spec, lambda nodes: _model_on(case, nodes, 1, quadratic_tail=False))
+    build = functools.partial(_model_on, case, order=1, quadratic_tail=False)
+    if case.drive.is_static:
+        ell = math.sqrt(case.radius * case.forces.z0)
+        # the approach up to the first touch (stepped and arclength states) needs
+        # no crack-tip resolution: the plain band, as the time stepper has it
+        search = replace(spec, inner_width=None, outer_width=None, inner_slope=None,
+                         outer_slope=None, crack_zone=math.inf)
+        E, w, R = case.material.E_inf, case.work_of_adhesion, case.radius
+        a_pull = (9 * math.pi * w * R**2 / (4 * E)) ** (1 / 3) / ell  # JKR pull-off radius
+        return MovingGrid(spec, build, search_spec=search, spec_from=STATIC_SPEC_FROM * a_pull)
+    return MovingGrid(spec, build)
