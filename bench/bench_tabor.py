@@ -59,7 +59,7 @@ def static_row(mu: float) -> None:
     md = md_pull_off_ratio(MAUGIS_PER_TABOR * mu)
     jumps = " ".join(f"{j.kind}@{j.h0 * 1e9:.2f}" for j in res.jumps)
     d = res.diagnostics
-    print(f"{mu:>6.2f} {E:>9.3g} {value:>9.5f} {md:>9.5f} {res.settings.get('grid', 'fixed'):>6} "
+    print(f"{mu:>6.2f} {E:>9.3g} {value:>10.7f} {md:>9.5f} {res.settings.get('grid', 'fixed'):>6} "
           f"{res.settings['n_points']:>5} {d.get('n_continuation_points', 0):>6} "
           f"{d.get('n_kernel_builds', 1):>6} {wall:>7.1f} {rss_mb():>7.0f}  {jumps}", flush=True)
 
@@ -109,10 +109,10 @@ def main() -> None:
         return
     if not args.viscoelastic_only:
         print("static elastic pull-off vs Tabor mu (R = 10 um, A = 1e-19 J):")
-        print(f"{'mu':>6} {'E Pa':>9} {'F/JKR':>9} {'MD':>9} {'grid':>6} {'N':>5} "
+        print(f"{'mu':>6} {'E Pa':>9} {'F/JKR':>10} {'MD':>9} {'grid':>6} {'N':>5} "
               f"{'points':>6} {'builds':>6} {'wall s':>7} {'RSS MB':>7}  jumps (h0 nm)")
         mus = (0.1, 0.3, 1.0, 2.7, 12.7, 59.0) if args.quick else (
-            0.1, 0.3, 1.0, 2.7, 5.0, 12.7, 30.0, 59.0, 120.0, 270.0)
+            0.1, 0.3, 1.0, 2.7, 5.0, 12.7, 30.0, 59.0, 120.0, 270.0, 300.0)
         for mu in mus:
             static_row(mu)
     if args.viscoelastic or args.viscoelastic_only:

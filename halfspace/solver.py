@@ -116,13 +116,21 @@ def _on_one_grid(states: list[Evaluation], model: Model) -> tuple[np.ndarray, np
     return r_out, np.array([transfer(s.u, s.model.r, r_out) for s in states])
 
 
+#: static curves solve their equilibria to this fraction of ``newton_tol``: the
+#: force sums the interaction stiffness (dp/dh ~ 10 in the contact) times the
+#: gap error over the whole contact, so the pull-off error of a solve is far
+#: larger than its deformation error; measured at mu = 59 (E = 1e7): 1.8e-5 of
+#: the pull-off at 1e-5 z0, unchanged to 1e-8 from 1e-6 z0 down to 1e-9 z0
+STATIC_TOL_FACTOR = 0.1
+
+
 def _solve_static(case: Case, grid, started: float, progress) -> Result:
     num = case.numerics
     model = grid.model
     z0 = model.z0
     problem = StepProblem(model, model.compliance(case.material.E_inf), np.zeros(model.n))
     path = static_path(problem, case.drive.start / z0, case.drive.turn / z0,
-                       tol=num.newton_tol, max_iter=num.max_iterations,
+                       tol=num.newton_tol * STATIC_TOL_FACTOR, max_iter=num.max_iterations,
                        dh0_max=num.max_drive_step / z0,
                        grid=grid if grid.kind == "edge" else None, progress=progress)
     # exact states at the profile levels of h0 (the traced points fall between them)
