@@ -33,6 +33,11 @@ def tabor(modulus):
     return (R * GAMMA**2 / ((modulus / 2) ** 2 * Z0**3)) ** (1 / 3)
 
 
+def modulus_at(mu):
+    """The modulus (Pa) of Tabor parameter mu in this geometry."""
+    return 2 * math.sqrt(R * GAMMA**2 / (mu**3 * Z0**3))
+
+
 @functools.cache
 def static_run(modulus, turn=-1e-9, **numerics):
     """Static elastic path far enough out to pass the pull-off and jump-out."""
@@ -155,23 +160,52 @@ def test_out_of_reach_grid_is_refused_before_work():
         build_grid(case)
 
 
-def test_edge_grid_converges_at_tabor_2_7():
-    """Static pull-off at mu = 2.7 under refinement of the edge grid.
+def x_edge(modulus):
+    """Width (m) of the adhesive zone at a contact edge (halfspace.model.edge_zone_width)."""
+    return math.pi / 64 * modulus * Z0**2 / GAMMA
 
-    Each level halves the edge spacing ``dr`` and ``growth - 1`` (which
-    sets the interior spacing too). Measured: 1.038762, 1.038656,
-    1.038568: converged to ~1e-4, the floor of what the levels do not
-    refine (solver tolerances, the precontact neck grid), so no
-    asymptotic order shows; refining ``dr`` alone at growth 1.1 from
-    2 x_edge (3.1 nm: lattice trapping, four spurious jumps out, 1.0433)
-    to x_edge (1.03856) and x_edge/2 (1.03852) shows where the edge is
-    resolved. The fixed graded grid at 0.7 nm gives 1.03840.
+
+@pytest.mark.parametrize("modulus, measured", [(1e9, 1.90), (1e7, 2.27)])
+def test_edge_grid_converges_with_observed_order(modulus, measured):
+    """Static pull-off at mu = 2.7 and 59 under refinement of the edge grid.
+
+    Each level halves the edge spacing ``dr`` and ``growth - 1`` (the
+    grading slopes and the interior spacing); the band widths are fixed
+    lengths (in x_edge), so the levels refine one discretization. Measured
+    (docs/halfspace.md): mu = 2.7, dr = x_edge x 1, 1/2, 1/4, 1/8:
+    1.038914, 1.038530, 1.038427, 1.038400, 1.038393 (last at 1/16),
+    orders 1.90, 1.89, 1.96; mu = 59: 1.000535, 1.000383, 1.000352,
+    1.000345, orders 2.27, 2.20. The coarsest three levels here: their
+    order within 0.3 of the measured one (the spread of the orders between
+    level triples is 0.1).
     """
-    fine = math.pi / 64 * 1e9 * Z0**2 / GAMMA / 4
-    values = [ratio(static_run(1e9, grid="edge", dr=fine * f, growth=1 + 0.1 * f))
-              for f in (2.0, 1.0, 0.5)]
-    assert max(values) - min(values) < 3e-4
-    assert abs(values[1] - 1.0384) < 5e-4  # the default level vs the fine graded grid
+    fine = x_edge(modulus) / 4
+    values = [ratio(static_run(modulus, grid="edge", dr=fine * f, growth=1 + 0.1 * f))
+              for f in (4.0, 2.0)] + [ratio(static_run(modulus, grid="edge"))]
+    d1, d2 = values[0] - values[1], values[1] - values[2]
+    assert d1 > 0 and d2 > 0  # monotone convergence from above
+    order = math.log2(d1 / d2)
+    assert abs(order - measured) < 0.3
+    # Richardson: the default is within its own error estimate of the limit
+    # (3.7e-5 at mu = 2.7, 9e-6 at 59)
+    assert d2 / (2**order - 1) < 5e-5
+
+
+def test_static_pull_off_is_monotone_at_large_tabor():
+    """mu = 30, 59, 131 on the default grid: strictly falling toward 1, above MD.
+
+    Measured 1.0012, 1.00035, 1.00009 against the default's discretization
+    error (its distance from the Richardson limit of the levels above):
+    9e-6 at mu = 59, 6e-6 at mu = 120, 8e-6 at 270. Each step must fall by
+    more than 2e-5, twice the largest error, so the ordering is the
+    physics and not the grid.
+    """
+    moduli = (modulus_at(30.0), 1e7, 3e6)
+    values = np.array([ratio(static_run(E, grid="edge")) for E in moduli])
+    md = np.array([md_pull_off_ratio(MAUGIS_PER_TABOR * tabor(E)) for E in moduli])
+    assert np.all(-np.diff(values) > 2e-5)
+    assert np.all(values > md)
+    assert np.all(values > 1)
 
 
 def test_force_slope_matches_finite_difference():
