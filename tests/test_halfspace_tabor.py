@@ -165,19 +165,20 @@ def x_edge(modulus):
     return math.pi / 64 * modulus * Z0**2 / GAMMA
 
 
-@pytest.mark.parametrize("modulus, measured", [(1e9, 1.90), (1e7, 2.27)])
+@pytest.mark.parametrize("modulus, measured", [(1e9, 1.85), (1e7, 2.27)])
 def test_edge_grid_converges_with_observed_order(modulus, measured):
     """Static pull-off at mu = 2.7 and 59 under refinement of the edge grid.
 
     Each level halves the edge spacing ``dr`` and ``growth - 1`` (the
     grading slopes and the interior spacing); the band widths are fixed
     lengths (in x_edge), so the levels refine one discretization. Measured
-    (docs/halfspace.md): mu = 2.7, dr = x_edge x 1, 1/2, 1/4, 1/8:
-    1.038914, 1.038530, 1.038427, 1.038400, 1.038393 (last at 1/16),
-    orders 1.90, 1.89, 1.96; mu = 59: 1.000535, 1.000383, 1.000352,
-    1.000345, orders 2.27, 2.20. The coarsest three levels here: their
-    order within 0.3 of the measured one (the spread of the orders between
-    level triples is 0.1).
+    (docs/halfspace.md), dr = x_edge x 1, 1/2, 1/4 (the default), 1/8,
+    1/16: mu = 2.7 (E = 1e9) 1.038898, 1.038529, 1.038427 here (orders
+    1.85 for these three, 1.89 and 1.96 for the finer triples at E =
+    1.01e9); mu = 59 (E = 1e7) 1.000538, 1.000386, 1.000354 here (order
+    2.27; 2.20 and 2.13 for the finer triples). The coarsest three levels
+    here: their order within 0.3 of the measured one (the spread of the
+    orders between level triples is 0.15).
     """
     fine = x_edge(modulus) / 4
     values = [ratio(static_run(modulus, grid="edge", dr=fine * f, growth=1 + 0.1 * f))
@@ -194,7 +195,7 @@ def test_edge_grid_converges_with_observed_order(modulus, measured):
 def test_static_pull_off_is_monotone_at_large_tabor():
     """mu = 30, 59, 131 on the default grid: strictly falling toward 1, above MD.
 
-    Measured 1.0012, 1.00035, 1.00009 against the default's discretization
+    Measured 1.001090, 1.000354, 1.000092 against the default's discretization
     error (its distance from the Richardson limit of the levels above):
     9e-6 at mu = 59, 6e-6 at mu = 120, 8e-6 at 270. Each step must fall by
     more than 2e-5, twice the largest error, so the ordering is the
