@@ -116,7 +116,8 @@ def _on_one_grid(states: list[Evaluation], model: Model) -> tuple[np.ndarray, np
     return r_out, np.array([transfer(s.u, s.model.r, r_out) for s in states])
 
 
-#: static curves solve their equilibria to this fraction of ``newton_tol``: the
+#: static curves on the edge grid solve their equilibria to this fraction of
+#: ``newton_tol`` (fixed grids, at mu <~ 3, keep it and their curves): the
 #: force sums the interaction stiffness (dp/dh ~ 10 in the contact) times the
 #: gap error over the whole contact, so the pull-off error of a solve is far
 #: larger than its deformation error; measured at mu = 59 (E = 1e7): 1.8e-5 of
@@ -130,7 +131,8 @@ def _solve_static(case: Case, grid, started: float, progress) -> Result:
     z0 = model.z0
     problem = StepProblem(model, model.compliance(case.material.E_inf), np.zeros(model.n))
     path = static_path(problem, case.drive.start / z0, case.drive.turn / z0,
-                       tol=num.newton_tol * STATIC_TOL_FACTOR, max_iter=num.max_iterations,
+                       tol=num.newton_tol * (STATIC_TOL_FACTOR if grid.kind == "edge" else 1.0),
+                       max_iter=num.max_iterations,
                        dh0_max=num.max_drive_step / z0,
                        grid=grid if grid.kind == "edge" else None, progress=progress)
     # exact states at the profile levels of h0 (the traced points fall between them)
@@ -219,8 +221,12 @@ def grid_settings(grid) -> dict:
     if grid.kind != "edge":
         return {}
     spec, ell = grid.spec, grid.model.ell
-    return {"grid": "edge", "n_points": grid.max_nodes, "dr_min_m": spec.fine * ell,
-            "edge_band_nodes": spec.band, "r_max_m": spec.extent * ell, "pressure_order": 1}
+    out = {"grid": "edge", "n_points": grid.max_nodes, "dr_min_m": spec.fine * ell,
+           "edge_band_nodes": spec.band, "r_max_m": spec.extent * ell, "pressure_order": 1}
+    if spec.inner_width is not None:  # static curves: bands of fixed width
+        out.update(edge_band_nodes=round(spec.inner_width / spec.fine),
+                   edge_band_inner_m=spec.inner_width * ell, edge_band_outer_m=spec.outer_width * ell)
+    return out
 
 
 def solve(case: Case, *, progress: Callable[[float], None] | None = None) -> Result:

@@ -10,11 +10,14 @@ h0 = -5 nm, then a hold of 200 tau.
 """
 
 import functools
+import time
 
 import numpy as np
 import pytest
 
 import halfspace
+from halfspace.model import build_grid
+from halfspace.solver import _solve_static
 from vecontact.case import default_case
 
 H0_HOLD = -5e-9  # m
@@ -35,10 +38,16 @@ def hold_run(grid):
 
 @functools.cache
 def relaxed_force():
-    """Force (N) of the static E_inf state at H0_HOLD on the approach branch."""
+    """Force (N) of the static E_inf state at H0_HOLD on the approach branch.
+
+    On the hold's own grid (the time stepper's edge grid): a static drive
+    alone gets a grid that resolves the crack tip more finely, whose relaxed
+    state differs by that grid's error (3e-4 here), not by creep.
+    """
     case = default_case().with_overrides({"drive.kind": "static", "drive.start": 10e-9,
                                           "drive.turn": H0_HOLD, "numerics.grid": "edge"})
-    res = halfspace.solve(case)
+    hold_grid = build_grid(hold_run("edge")[0].case)
+    res = _solve_static(case, hold_grid, time.perf_counter(), None)
     i = int(np.argmin(res.h0))
     assert res.h0[i] == pytest.approx(H0_HOLD, abs=1e-12)  # landed to 10 newton_tol
     return float(res.force[i])
