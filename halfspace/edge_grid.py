@@ -27,6 +27,9 @@ spacing ``fine lambda / a_ref`` stays within ``REBUILD^(+-1/2)`` of its
 target and is a function of ``lambda`` alone, not of the path's history
 (which keeps refinement studies clean); recent rungs are cached. Before
 contact the band sits on the neck of the bulge (:func:`feature_radius`).
+Static curves (:func:`halfspace.model.edge_grid_spec`) resolve the
+crack-tip field more finely: bands of fixed width (in x_edge, wide outside
+the edge), gentler slopes, on the rungs of the pinned contact curve only.
 
 Units: radii in ``ell = sqrt(R z0)`` (see :mod:`halfspace.model`).
 """

@@ -429,7 +429,10 @@ def edge_grid_spec(case: Case):
 #: of it from the opening outside the edge, where the gap grows like sqrt(d) and
 #: the attraction p(h(r)) decays slowly and steeply curved (d^-1.5); refining
 #: the interior or the far field changed it by < 2e-6. Widths in x_edge(E)
-#: (fixed lengths: refining numerics.dr keeps them), slopes relative to growth - 1.
+#: (fixed lengths: refining numerics.dr keeps them, where a band of 24 nodes
+#: narrowed and set the old 1e-4 floor of the refinement studies), slopes
+#: relative to growth - 1. With these, 820-1060 nodes at mu = 59-300 and the
+#: pull-off within 9e-6 of its Richardson limit (bench/bench_tabor.py).
 STATIC_INNER_WIDTH = 6.0
 STATIC_OUTER_WIDTH = 48.0
 STATIC_INNER_SLOPE = 0.5
