@@ -65,6 +65,7 @@ from halfspace.model import Model, jkr_contact_radius
 from halfspace.static import A_SWITCH
 from halfspace.step_control import StepControl, StepStats
 from vecontact.errors import NewtonFailure, SolverError
+from vecontact.progress import report
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
 
@@ -501,7 +502,7 @@ class ViscoelasticStepper:
             stats.n_grid_moves += start is not state
             state = self._advance(start, coeffs, ev, t_new)
             if progress is not None:
-                progress(state.t / t_end)
+                report(progress, state.t / t_end, contact=contact_edge(state.ev) > 0)
             control.accept(err, tol, restart)
         stats.n_factorizations = cache.n_factorizations
         return records, stats

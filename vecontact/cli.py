@@ -118,19 +118,42 @@ def case_from_args(args: argparse.Namespace, extra: dict[str, Any] | None = None
 
 
 def progress_for(args: argparse.Namespace, desc: str):
-    """A progress callback (fraction in [0, 1]) and a closer; silent if quiet."""
+    """A progress callback and a closer; silent (``None``) if quiet.
+
+    The callback takes the drive fraction in [0, 1] and the details of
+    :func:`vecontact.progress.report` (``contact``); the bar shows the
+    remaining time of :class:`vecontact.progress.EtaEstimator`: a number,
+    a range, a lower bound (``>=``) or ``?`` when it cannot tell yet.
+    """
     if getattr(args, "quiet", False):
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=1000, desc=desc, delay=1.0, file=sys.stderr, leave=False,
-               bar_format="{l_bar}{bar}| {elapsed}<{remaining}")
+    from vecontact.progress import EtaEstimator
 
-    def update(fraction: float) -> None:
-        target = int(1000 * min(max(fraction, 0.0), 1.0))
+    class Bar(tqdm):
+        eta = "?"
+
+        @property
+        def format_dict(self):
+            return {**super().format_dict, "eta": self.eta}
+
+    estimator = EtaEstimator()
+    bar = Bar(total=1000, desc=desc, delay=1.0, file=sys.stderr, leave=False,
+              bar_format="{l_bar}{bar}| {elapsed} left {eta}")
+    refreshed = [-1.0]  # clock of the last estimate: estimate at most every 0.1 s
+
+    def update(fraction: float, **detail) -> None:
+        estimator.update(fraction, contact=detail.get("contact"))
+        now = estimator.t[-1]
+        if now - refreshed[0] >= 0.1:
+            refreshed[0] = now
+            bar.eta = estimator.estimate().text()
+        target = int(1000 * estimator.f[-1])
         if target > bar.n:
             bar.update(target - bar.n)
 
+    update.takes_detail = True
     return update, bar.close
 
 

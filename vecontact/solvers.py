@@ -45,7 +45,13 @@ Rules for implementers (what every solver receives, returns and raises):
    ``method`` to the method it ran, and its diagnostics in ``settings``.
 5. **Progress.** ``progress`` (optional) is called with the completed
    fraction of the drive, in [0, 1], non-decreasing; a solver that
-   cannot tell may call it only at the end.
+   cannot tell may call it only at the end. Calls are best made once per
+   unit of work (an accepted step): the bar's remaining-time estimate
+   (:mod:`vecontact.progress`) counts calls as work. A solver may add
+   keyword details through :func:`vecontact.progress.report`, which passes
+   them only to a callback with a true ``takes_detail`` attribute (others
+   get the fraction alone); today ``contact`` (bool, the surfaces are in
+   contact), which lets the estimate learn the cost of each phase apart.
 6. **Failure.** A run that cannot give a trustworthy answer raises
    :class:`~vecontact.errors.SolverError` with the reason and, where
    known, the time ``t`` (s) and ``h0`` (m) at which it failed (the CLI
