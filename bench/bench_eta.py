@@ -60,16 +60,23 @@ FACTOR, SLACK_S = 1.5, 1.0  # honest: within a factor 1.5, or within 1 s
 
 
 class Recorder:
-    """A progress callback that records (wall s, fraction, contact)."""
+    """A progress callback that records (wall s, fraction, details)."""
 
     takes_detail = True
 
     def __init__(self):
         self.t0 = time.perf_counter()
-        self.rows: list[tuple[float, float, bool | None]] = []
+        self.rows: list[tuple[float, float, dict]] = []
+        self.corners_kept = False
 
-    def __call__(self, fraction: float, **detail) -> None:
-        self.rows.append((time.perf_counter() - self.t0, fraction, detail.get("contact")))
+    def __call__(self, fraction: float, contact=None, corners=None) -> None:
+        detail = {}
+        if contact is not None:
+            detail["contact"] = bool(contact)
+        if corners is not None and not self.corners_kept:
+            detail["corners"] = [float(c) for c in corners]  # once is enough
+            self.corners_kept = True
+        self.rows.append((time.perf_counter() - self.t0, float(fraction), detail))
 
 
 class Clock:
@@ -105,8 +112,8 @@ def new_shown(rows) -> list[Eta]:
     """What the new bar shows after each report."""
     est = EtaEstimator(clock=Clock())
     shown = []
-    for t, f, contact in rows:
-        est.update(f, contact=contact, now=t)
+    for t, f, detail in rows:
+        est.update(f, **detail, now=t)
         shown.append(est.estimate())
     return shown
 

@@ -31,6 +31,7 @@ from vecontact.case import Case
 from vecontact.drive import on_level
 from vecontact.errors import NewtonFailure, SolverError
 from vecontact.observables import contact_radius, detect_jumps
+from vecontact.progress import report
 from vecontact.result import Profiles, Result
 
 __all__ = ["solve", "landmarks"]
@@ -193,7 +194,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
             if on_step:
                 on_step(system, state, len(rec.rows) - 1)
             if progress:
-                progress((t_new - marks[0]) / (marks[-1] - marks[0]))
+                report(progress, (t_new - marks[0]) / (marks[-1] - marks[0]),
+                       contact=bool(rec.rows[-1].contact_radius > 0))
     return _result(case, res, system.model, system, rec, ladder.n_rejected,
                    time.perf_counter() - wall, mesher)
 

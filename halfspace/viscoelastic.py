@@ -502,7 +502,8 @@ class ViscoelasticStepper:
             stats.n_grid_moves += start is not state
             state = self._advance(start, coeffs, ev, t_new)
             if progress is not None:
-                report(progress, state.t / t_end, contact=contact_edge(state.ev) > 0)
+                report(progress, state.t / t_end, contact=contact_edge(state.ev) > 0,
+                       corners=corners / t_end)
             control.accept(err, tol, restart)
         stats.n_factorizations = cache.n_factorizations
         return records, stats

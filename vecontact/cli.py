@@ -121,7 +121,7 @@ def progress_for(args: argparse.Namespace, desc: str):
     """A progress callback and a closer; silent (``None``) if quiet.
 
     The callback takes the drive fraction in [0, 1] and the details of
-    :func:`vecontact.progress.report` (``contact``); the bar shows the
+    :func:`vecontact.progress.report` (``contact``, ``corners``); the bar shows the
     remaining time of :class:`vecontact.progress.EtaEstimator`: a number,
     a range, a lower bound (``>=``) or ``?`` when it cannot tell yet.
     """
@@ -144,7 +144,7 @@ def progress_for(args: argparse.Namespace, desc: str):
     refreshed = [-1.0]  # clock of the last estimate: estimate at most every 0.1 s
 
     def update(fraction: float, **detail) -> None:
-        estimator.update(fraction, contact=detail.get("contact"))
+        estimator.update(fraction, contact=detail.get("contact"), corners=detail.get("corners"))
         now = estimator.t[-1]
         if now - refreshed[0] >= 0.1:
             refreshed[0] = now

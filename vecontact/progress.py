@@ -1,35 +1,40 @@
 """An honest remaining-time estimate for the progress bar (issue 9).
 
 A solver reports the completed fraction of its drive (the contract of
-:mod:`vecontact.solvers`, rule 5), and may add whether the surfaces are
-in contact (:func:`report`). The cost of a unit of drive is not constant
-along a run: out of contact the steps are cheap and long, the jump into
-contact takes many tiny steps, in contact the steps grow again. A rate of
-drive fraction per second therefore lies, by factors of 3 to 25 measured
-(bench/bench_eta.py). :class:`EtaEstimator` instead
+:mod:`vecontact.solvers`, rule 5) and may add details (:func:`report`):
+whether the surfaces are in contact, and where the drive has corners. The
+cost of a unit of drive is not constant along a run: out of contact the
+steps are cheap and long, the jump into contact takes many tiny steps, in
+contact the steps grow again, and after a turn of the drive they grow
+faster still. A rate of drive fraction per second therefore lies, by
+factors of 3 to 25 measured (bench/bench_eta.py). :class:`EtaEstimator`
+instead
 
 - counts work in *calls* (one accepted step of the half-space or FEM
-  stepper, one run of ``compare``): the remaining number of calls is
-  predicted from the current step (a median of the drive fraction per call)
-  and from the trend of the step since the current phase began (the call
-  count grows like a power ``q <= 1`` of the drive covered, fitted on the
-  two halves of the phase), never below what the largest step seen so far
-  would need;
-- times a call by the median of the recent calls (a jump or a refactorization
-  is one slow call that must not set the pace) and, for the upper end, by the
-  mean over the phase (which does count such calls);
-- restarts its learning when the contact state changes, and before the
-  first contact gives only a lower bound: the contact phase is costlier and
-  its cost is not known until it is seen;
-- says what it does not know: the two predictions make a range; a range
-  wider than ``max_spread`` is shown as ``?``, a narrow one as one number.
+  stepper, one run of ``compare``). The calls left in the current phase
+  (a stretch of one contact state and one drive segment) come from two
+  models: the current step (the median drive fraction of the recent calls)
+  kept, and the trend of the phase (the call count grows like a power
+  ``q <= 1`` of the drive covered since the phase began, fitted on its
+  recent calls). Never fewer calls than the largest step seen would need.
+- times a call by the median of the recent calls (a jump or a
+  refactorization is one slow call that must not set the pace) and, for
+  the upper end, by the mean over the phase (which counts such calls);
+- learns afresh when the contact state changes or the drive turns. The
+  drive past the next corner is not known yet: it counts between the
+  fewest calls (the largest step) and the calls of the trend.
+- gives only a lower bound before the first contact (the contact phase is
+  costlier, by an amount not known until it is seen), and says what it
+  does not know: the models make a range; one narrower than ``TIGHT`` is
+  shown as one number, one wider than ``MAX_SPREAD`` as ``?``.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 __all__ = ["Eta", "EtaEstimator", "format_seconds", "report"]
@@ -40,11 +45,16 @@ MIN_CALLS = 4
 WINDOW = 16
 #: a range at most this wide (high / low) is shown as one number
 TIGHT = 1.5
-#: a range wider than this (high / low) is shown as unknown
+#: a range wider than this (high / low) is shown as unknown ...
 MAX_SPREAD = 4.0
+#: ... unless it spans at most this many seconds (it still says something)
+ABS_SPREAD = 2.0
+#: the exponent q is fitted on this last part of the phase's calls
+Q_FIT = 0.35
 #: bounds of the fitted exponent q of calls ~ (drive covered)^q: q = 1 is a
-#: constant step; q < 0.2 would be a step growing faster than any seen in
-#: the measured runs (in contact q is about 0.5), so it is not extrapolated
+#: constant step, q < 1 a growing one (about 0.5 in a contact after the jump
+#: in). A shrinking step (q > 1, toward a pull-off) is not extrapolated: an
+#: upper bound of 1.6 made the measured estimates worse, not better
 Q_RANGE = (0.2, 1.0)
 
 
@@ -55,7 +65,9 @@ def report(progress: Callable[..., None] | None, fraction: float, **detail) -> N
     ``takes_detail`` (the bar of :func:`vecontact.cli.progress_for` does);
     any other callback gets the fraction only, as rule 5 of
     :mod:`vecontact.solvers` has always said. Details known today:
-    ``contact`` (bool, the surfaces are in contact).
+    ``contact`` (bool, the surfaces are in contact) and ``corners`` (the
+    drive fractions, in (0, 1), at which the drive has a corner: a turn or
+    the start or end of a hold).
     """
     if progress is None:
         return
@@ -97,7 +109,8 @@ class Eta:
             return False
         if self.bound:
             return True
-        return self.high is not None and self.high <= MAX_SPREAD * max(self.low, 1e-9)
+        return self.high is not None and (self.high <= MAX_SPREAD * max(self.low, 1e-9)
+                                          or self.high - self.low <= ABS_SPREAD)
 
     @property
     def value(self) -> float | None:
@@ -128,14 +141,14 @@ class EtaEstimator:
     """Remaining wall time of a run from its progress reports.
 
     Feed it with :meth:`update` at every report, ask :meth:`estimate`
-    when the display refreshes. The history is kept as flat lists (one
-    float per report, a few thousand in a long run); an update is an append,
-    an estimate is O(``WINDOW`` log ``WINDOW``) plus one bisection.
+    when the display refreshes. The history is kept as two flat lists (a
+    few thousand floats in a long run); an update is an append, an estimate
+    is O(``WINDOW`` log ``WINDOW``).
 
     Parameters
     ----------
     clock
-        Wall clock (s); tests pass their own.
+        Wall clock (s); tests pass their own, or ``now`` to :meth:`update`.
     """
 
     def __init__(self, clock: Callable[[], float] = time.perf_counter):
@@ -145,27 +158,40 @@ class EtaEstimator:
         self.start = 0  # first report of the current phase
         self.contact: bool | None = None  # phase of the last report (None: not told)
         self.seen_contact = False
-        self.max_step = 0.0  # largest fraction per call seen
+        self.max_step = 0.0  # largest fraction per report seen
+        self.corners: tuple[float, ...] = ()  # drive fractions of the drive's corners
 
     def update(self, fraction: float, *, contact: bool | None = None,
-               now: float | None = None) -> None:
-        """Record a report: drive fraction (clipped to [0, 1], kept
-        non-decreasing) and, if the solver tells, whether in contact."""
+               corners: Sequence[float] | None = None, now: float | None = None) -> None:
+        """Record a report: the drive fraction (clipped to [0, 1], kept
+        non-decreasing) and, if the solver tells, whether in contact and
+        the drive fractions of the drive's corners."""
         now = self.clock() if now is None else now
         fraction = min(max(float(fraction), self.f[-1] if self.f else 0.0), 1.0)
+        if corners is not None and len(corners) != len(self.corners):
+            self.corners = tuple(sorted(float(c) for c in corners if 0.0 < c < 1.0))
+        new_phase = False
         if self.f:
             self.max_step = max(self.max_step, fraction - self.f[-1])
+            # a corner passed: the steps start over (the stepper restarts there)
+            new_phase = self._next_corner(self.f[-1]) < fraction * (1 + 1e-12) + 1e-12
         if contact is not None:
             contact = bool(contact)
-            if self.contact is not None and contact != self.contact:
-                self.start = len(self.t)  # a new phase: its cost is learnt afresh
+            new_phase |= self.contact is not None and contact != self.contact
             self.contact = contact
             self.seen_contact |= contact
+        if new_phase:
+            self.start = len(self.t)
         self.t.append(now)
         self.f.append(fraction)
 
+    def _next_corner(self, fraction: float) -> float:
+        """The first corner beyond ``fraction`` (1 if none)."""
+        k = bisect.bisect_right(self.corners, fraction * (1 + 1e-12) + 1e-12)
+        return self.corners[k] if k < len(self.corners) else 1.0
+
     def estimate(self) -> Eta:
-        """The remaining wall time (s) after the last report."""
+        """The remaining wall time after the last report, s."""
         if not self.f:
             return UNKNOWN
         f1 = self.f[-1]
@@ -179,21 +205,32 @@ class EtaEstimator:
         dt = sorted(self.t[k + 1] - self.t[k] for k in range(lo_k, i))
         df = sorted(self.f[k + 1] - self.f[k] for k in range(lo_k, i))
         cost, step = dt[len(dt) // 2], df[len(df) // 2]
-        if step <= 0.0:  # the recent calls did not advance the drive
+        covered = f1 - self.f[s]
+        if step <= 0.0 or covered <= 0.0:  # the phase has not advanced the drive
             return UNKNOWN
         cost_mean = (self.t[i] - self.t[s]) / n
-        flat = (1.0 - f1) / step
-        covered = f1 - self.f[s]
-        half = s + n // 2
-        covered_half = self.f[half] - self.f[s]
+        base = s + int(n * (1.0 - Q_FIT))
+        covered_base = self.f[base] - self.f[s]
         q = 1.0
-        if 0.0 < covered_half < covered:
-            q = math.log(n / (half - s)) / math.log(covered / covered_half)
+        if 0.0 < covered_base < covered and base > s:
+            q = math.log(n / (base - s)) / math.log(covered / covered_base)
             q = min(max(q, Q_RANGE[0]), Q_RANGE[1])
-        trend = n * (((1.0 - self.f[s]) / covered) ** q - 1.0) if covered > 0 else flat
-        trend = max(trend, (1.0 - f1) / self.max_step)
-        low = min(flat, trend) * cost
-        high = max(flat, trend) * max(cost, cost_mean)
+
+        def trend(to: float) -> float:
+            """Calls of the trend from the last report to fraction ``to``."""
+            return max(n * (((to - self.f[s]) / covered) ** q - 1.0), 0.0)
+
+        least = (1.0 - f1) / self.max_step  # the fewest calls that can remain
+        corner = self._next_corner(f1)
+        here = corner - f1  # drive left in this segment
+        calls = (trend(corner), here / step)
+        later_least = (1.0 - corner) / self.max_step
+        later = (later_least, max(trend(1.0) - calls[0], later_least))
+        low = max(min(calls) + later[0], least) * cost
+        high = max(max(calls) + later[1], least) * max(cost, cost_mean)
         if self.contact is False and not self.seen_contact:
-            return Eta(low, None, bound=True)
+            # the contact ahead costs more, by an amount not yet known; the
+            # mean rate of the phase is a bound even if its calls were slow
+            rate = (1.0 - f1) * (self.t[i] - self.t[s]) / covered
+            return Eta(min(low, rate), None, bound=True)
         return Eta(low, high)
