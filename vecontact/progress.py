@@ -220,14 +220,13 @@ class EtaEstimator:
             """Calls of the trend from the last report to fraction ``to``."""
             return max(n * (((to - self.f[s]) / covered) ** q - 1.0), 0.0)
 
-        least = (1.0 - f1) / self.max_step  # the fewest calls that can remain
         corner = self._next_corner(f1)
         here = corner - f1  # drive left in this segment
         calls = (trend(corner), here / step)
         later_least = (1.0 - corner) / self.max_step
         later = (later_least, max(trend(1.0) - calls[0], later_least))
-        low = max(min(calls) + later[0], least) * cost
-        high = max(max(calls) + later[1], least) * max(cost, cost_mean)
+        low = (min(calls) + later[0]) * cost
+        high = (max(calls) + later[1]) * max(cost, cost_mean)
         if self.contact is False and not self.seen_contact:
             # the contact ahead costs more, by an amount not yet known; the
             # mean rate of the phase is a bound even if its calls were slow
