@@ -213,20 +213,45 @@ def old_progress_for(args, desc: str):
 
 
 def time_default(repeat: int) -> None:
+    """The default case without a bar, with the old one and with the new one."""
     case = default_case()
     kinds = {"no bar": None, "old bar": old_progress_for, "new bar": progress_for}
-    times = {k: [] for k in kinds}
+    wall = {k: [] for k in kinds}
+    cpu = {k: [] for k in kinds}
+    calls = {k: 0 for k in kinds}
     for _ in range(repeat):
         for kind, make in kinds.items():  # interleaved: the load drifts alike
             update, closer = (None, lambda: None) if make is None else make(
                 SimpleNamespace(quiet=False), "default")
-            w = time.perf_counter()
+            if update is not None:
+                inner = update
+
+                def update(fraction, _inner=inner, _kind=kind, **detail):
+                    calls[_kind] += 1
+                    _inner(fraction, **detail)
+
+                update.takes_detail = getattr(inner, "takes_detail", False)
+            w, c = time.perf_counter(), time.process_time()
             halfspace.solve(case, progress=update)
-            times[kind].append(time.perf_counter() - w)
+            wall[kind].append(time.perf_counter() - w)
+            cpu[kind].append(time.process_time() - c)
             closer()
-    print(f"\ndefault case, {repeat} runs each (median / min, s):")
-    for kind, ts in times.items():
-        print(f"  {kind:8s} {statistics.median(ts):.3f} / {min(ts):.3f}")
+    print(f"\ndefault case, {repeat} runs each, interleaved (median / min, s):")
+    for kind in kinds:
+        print(f"  {kind:8s} wall {statistics.median(wall[kind]):.3f} / {min(wall[kind]):.3f}   "
+              f"CPU {statistics.median(cpu[kind]):.3f} / {min(cpu[kind]):.3f}   "
+              f"reports per run {calls[kind] // repeat}")
+    # the callback alone, at the default case's report count
+    n = 20000
+    for kind, make in (("old bar", old_progress_for), ("new bar", progress_for)):
+        update, closer = make(SimpleNamespace(quiet=False), "x")
+        detail = {"contact": True, "corners": (0.5,)} if kind == "new bar" else {}
+        w = time.perf_counter()
+        for k in range(n):
+            update(0.999 * k / n, **detail)
+        per_call = (time.perf_counter() - w) / n
+        closer()
+        print(f"  {kind} callback: {per_call * 1e6:.1f} us per report")
 
 
 def main() -> None:

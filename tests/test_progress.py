@@ -66,16 +66,16 @@ def test_lower_bound_before_contact_then_the_contact_cost():
     contact only a lower bound is claimed; in contact the new cost is learnt
     from its own calls, not averaged with the free ones."""
     est = EtaEstimator()
-    t, f = feed(est, [(0.001, 0.01)] * 20, contact=False)  # 0.02 s for 20 % of the drive
+    t, f = feed(est, [(0.1, 0.01)] * 20, contact=False)  # 2 s for 20 % of the drive
     eta = est.estimate()
-    assert eta.bound and eta.text().startswith(">=")
-    true_remaining = 80 * 10 * 0.01  # 800 contact calls of 10 ms (below)
+    assert eta.bound and eta.text() == ">=8s"  # 80 more free calls of 0.1 s, at least
+    true_remaining = 800 * 1.0  # 800 contact calls of 1 s (below)
     assert 0 < eta.low <= true_remaining
-    t, f = feed(est, [(0.01, 0.001)] * 100, t=t, f=f, contact=True)
+    t, f = feed(est, [(1.0, 0.001)] * 100, t=t, f=f, contact=True)
     eta = est.estimate()
     assert not eta.bound
-    # 700 calls of 10 ms left; the free calls (longer steps) are forgotten
-    assert eta.value == pytest.approx(7.0, rel=1e-9)
+    # 700 calls of 1 s left; the free calls (longer, cheaper steps) are forgotten
+    assert eta.value == pytest.approx(700.0, rel=1e-9)
 
 
 def test_a_cost_change_without_details_is_followed_within_a_window():
@@ -177,7 +177,8 @@ def test_text_of_an_estimate():
     assert Eta(10.0, 30.0).text() == "10s-30s"
     assert Eta(10.0, 100.0).text() == "?"  # wider than MAX_SPREAD
     assert Eta(0.1, 1.5).text() == "1s-2s"  # wide, but within ABS_SPREAD seconds
-    assert Eta(3.2, None, bound=True).text() == ">=4s"
+    assert Eta(3.8, None, bound=True).text() == ">=3s"  # rounded down: still a bound
+    assert Eta(0.6, None, bound=True).text() == "?"  # ">=0s" says nothing
     assert [format_seconds(s) for s in (0.2, 59.5, 61, 3725)] == ["1s", "1:00", "1:01",
                                                                 "1:02:05"]
 

@@ -77,9 +77,12 @@ def report(progress: Callable[..., None] | None, fraction: float, **detail) -> N
         progress(fraction)
 
 
-def format_seconds(seconds: float) -> str:
-    """``"42s"``, ``"3:07"`` or ``"1:02:03"`` (rounded up to a whole second)."""
-    s = int(math.ceil(max(seconds, 0.0)))
+def format_seconds(seconds: float, *, up: bool = True) -> str:
+    """``"42s"``, ``"3:07"`` or ``"1:02:03"``, rounded up to a whole second
+    (down with ``up=False``: a lower bound must stay one)."""
+    seconds = max(seconds, 0.0)
+    # 1e-6 s: a rounding error of the sums must not move a whole second
+    s = int(math.ceil(seconds - 1e-6) if up else math.floor(seconds + 1e-6))
     if s < 60:
         return f"{s}s"
     m, s = divmod(s, 60)
@@ -108,7 +111,7 @@ class Eta:
         if self.low is None:
             return False
         if self.bound:
-            return True
+            return self.low >= 1.0  # ">=0s" would say nothing
         return self.high is not None and (self.high <= MAX_SPREAD * max(self.low, 1e-9)
                                           or self.high - self.low <= ABS_SPREAD)
 
@@ -126,7 +129,7 @@ class Eta:
         if not self.known:
             return "?"
         if self.bound:
-            return ">=" + format_seconds(self.low)
+            return ">=" + format_seconds(self.low, up=False)
         value = self.value
         if value is not None:
             return format_seconds(value)
