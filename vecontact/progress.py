@@ -21,8 +21,9 @@ instead
   refactorization is one slow call that must not set the pace) and, for
   the upper end, by the mean over the phase (which counts such calls);
 - learns afresh when the contact state changes or the drive turns. The
-  drive past the next corner is not known yet: it counts between the
-  fewest calls (the largest step) and the calls of the trend.
+  drive past the next corner is not known yet (the stepper starts over
+  there with a short step): it counts between the fewest calls (at the
+  largest step seen) and the more of the current step's and the trend's.
 - gives only a lower bound before the first contact (the contact phase is
   costlier, by an amount not known until it is seen), and says what it
   does not know: the models make a range; one narrower than ``TIGHT`` is
@@ -227,7 +228,7 @@ class EtaEstimator:
         here = corner - f1  # drive left in this segment
         calls = (trend(corner), here / step)
         later_least = (1.0 - corner) / self.max_step
-        later = (later_least, max(trend(1.0) - calls[0], later_least))
+        later = (later_least, max(trend(1.0) - calls[0], (1.0 - corner) / step))
         low = (min(calls) + later[0]) * cost
         high = (max(calls) + later[1]) * max(cost, cost_mean)
         if self.contact is False and not self.seen_contact:
