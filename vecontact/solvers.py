@@ -51,7 +51,10 @@ Rules for implementers (what every solver receives, returns and raises):
    keyword details through :func:`vecontact.progress.report`, which passes
    them only to a callback with a true ``takes_detail`` attribute (others
    get the fraction alone); today ``contact`` (bool, the surfaces are in
-   contact), which lets the estimate learn the cost of each phase apart.
+   contact) and ``corners`` (the drive fractions of the drive's corners,
+   where a stepper starts over), which let the estimate learn the cost of
+   each phase apart. A solver that reports the fraction alone still gets
+   an estimate, from its calls and their timing.
 6. **Failure.** A run that cannot give a trustworthy answer raises
    :class:`~vecontact.errors.SolverError` with the reason and, where
    known, the time ``t`` (s) and ``h0`` (m) at which it failed (the CLI
