@@ -501,9 +501,10 @@ class ViscoelasticStepper:
             hint = []
             stats.n_grid_moves += start is not state
             state = self._advance(start, coeffs, ev, t_new)
-            if progress is not None:
-                report(progress, state.t / t_end, contact=contact_edge(state.ev) > 0,
-                       corners=corners / t_end)
+            if progress is not None:  # the edge of this step is in ``edges`` unless it restarted
+                report(progress, state.t / t_end,
+                       contact=(edges[-1][1] if edges else contact_edge(state.ev)) > 0,
+                       corners=corners / t_end if len(records) == 2 else None)
             control.accept(err, tol, restart)
         stats.n_factorizations = cache.n_factorizations
         return records, stats

@@ -68,7 +68,7 @@ def report(progress: Callable[..., None] | None, fraction: float, **detail) -> N
     :mod:`vecontact.solvers` has always said. Details known today:
     ``contact`` (bool, the surfaces are in contact) and ``corners`` (the
     drive fractions, in (0, 1), at which the drive has a corner: a turn or
-    the start or end of a hold).
+    the start or end of a hold; once is enough, None leaves them as they are).
     """
     if progress is None:
         return
@@ -164,6 +164,8 @@ class EtaEstimator:
         self.seen_contact = False
         self.max_step = 0.0  # largest fraction per report seen
         self.corners: tuple[float, ...] = ()  # drive fractions of the drive's corners
+        self._n_corners = 0  # how many corners the solver gave
+        self._corner = math.inf  # the next corner (inf: none)
 
     def update(self, fraction: float, *, contact: bool | None = None,
                corners: Sequence[float] | None = None, now: float | None = None) -> None:
@@ -171,17 +173,24 @@ class EtaEstimator:
         non-decreasing) and, if the solver tells, whether in contact and
         the drive fractions of the drive's corners."""
         now = self.clock() if now is None else now
-        fraction = min(max(float(fraction), self.f[-1] if self.f else 0.0), 1.0)
-        if corners is not None and len(corners) != len(self.corners):
+        last = self.f[-1] if self.f else 0.0
+        fraction = min(max(float(fraction), last), 1.0)
+        if corners is not None and len(corners) != self._n_corners:
+            self._n_corners = len(corners)
             self.corners = tuple(sorted(float(c) for c in corners if 0.0 < c < 1.0))
+            self._corner = self._next_corner(last)
         new_phase = False
         if self.f:
-            self.max_step = max(self.max_step, fraction - self.f[-1])
-            # a corner passed: the steps start over (the stepper restarts there)
-            new_phase = self._next_corner(self.f[-1]) < fraction * (1 + 1e-12) + 1e-12
+            if fraction - last > self.max_step:
+                self.max_step = fraction - last
+            if fraction >= self._corner * (1 - 1e-12) - 1e-12:
+                # a corner passed: the steps start over (the stepper restarts there)
+                new_phase = True
+                self._corner = self._next_corner(fraction)
         if contact is not None:
             contact = bool(contact)
-            new_phase |= self.contact is not None and contact != self.contact
+            if self.contact is not None and contact != self.contact:
+                new_phase = True
             self.contact = contact
             self.seen_contact |= contact
         if new_phase:
@@ -190,9 +199,9 @@ class EtaEstimator:
         self.f.append(fraction)
 
     def _next_corner(self, fraction: float) -> float:
-        """The first corner beyond ``fraction`` (1 if none)."""
+        """The first corner beyond ``fraction`` (inf if none)."""
         k = bisect.bisect_right(self.corners, fraction * (1 + 1e-12) + 1e-12)
-        return self.corners[k] if k < len(self.corners) else 1.0
+        return self.corners[k] if k < len(self.corners) else math.inf
 
     def estimate(self) -> Eta:
         """The remaining wall time after the last report, s."""
@@ -224,7 +233,7 @@ class EtaEstimator:
             """Calls of the trend from the last report to fraction ``to``."""
             return max(n * (((to - self.f[s]) / covered) ** q - 1.0), 0.0)
 
-        corner = self._next_corner(f1)
+        corner = min(self._next_corner(f1), 1.0)
         here = corner - f1  # drive left in this segment
         calls = (trend(corner), here / step)
         later_least = (1.0 - corner) / self.max_step
