@@ -147,8 +147,8 @@ def test_a_corner_starts_a_new_phase_and_the_drive_beyond_it_is_a_range():
     t, f = feed(est, [(0.01, 0.001)] * 200, t=t, f=f, corners=[0.5])
     assert est.start == len(est.f) - 1  # the report at the corner opens a phase
     assert est.estimate().text() == "?"  # not yet a rate of the new segment
-    feed(est, [(0.005, 0.01)] * 10, t=t, f=f, corners=[0.5])  # cheaper after the turn
-    assert est.estimate().value == pytest.approx(40 * 0.005, rel=1e-9)
+    feed(est, [(0.005, 0.01)] * MIN_CALLS, t=t, f=f, corners=[0.5])  # cheaper after the turn
+    assert est.estimate().value == pytest.approx((50 - MIN_CALLS) * 0.005, rel=1e-9)
 
 
 def test_never_negative_and_ordered_on_random_histories():

@@ -40,10 +40,12 @@ from dataclasses import dataclass
 
 __all__ = ["Eta", "EtaEstimator", "format_seconds", "report"]
 
-#: calls of a phase needed before it predicts anything
-MIN_CALLS = 4
 #: recent calls whose medians give the current step and time per call
 WINDOW = 16
+#: calls of a phase needed before it predicts anything: a full window of its
+#: own (with 4, the first calls after a pull-off, tiny steps growing twofold,
+#: gave a confident range 26x to 84x too long in the bench)
+MIN_CALLS = WINDOW
 #: a range at most this wide (high / low) is shown as one number
 TIGHT = 1.5
 #: a range wider than this (high / low) is shown as unknown ...
