@@ -415,12 +415,14 @@ class ViscoelasticStepper:
                        si: tuple[float, float]):
         """The implicit step from ``start``, or the jump across a fold when it has no solution.
 
-        Returns ``(problem, coeffs, ev, info, jumped)``, or None after a failed
-        solve that shrank the step (retry). ``si`` = (time, length) units to SI
+        Returns ``(problem, coeffs, ev, info, jumped, continued)``, or None
+        after a failed solve that shrank the step (retry); ``continued``: a
+        step at the floor that only continuation solved, with no fold on the
+        way (the state is next to one). ``si`` = (time, length) units to SI
         for the error message.
         """
         try:
-            return (*self.solve_step(start, dt, h0_new, guess, cache), False)
+            return (*self.solve_step(start, dt, h0_new, guess, cache), False, False)
         except NewtonFailure as exc:
             stats.n_failed_newton += 1
             if control.after_failure(rate):
@@ -435,11 +437,12 @@ class ViscoelasticStepper:
                     t=start.t * si[0], h0=start.ev.h0 * si[1],
                 ) from None
             cache.lu = None
-            if step[-1]:
+            crossed = step[-1]
+            if crossed:
                 stats.n_continuation_jumps += 1
             else:
                 stats.n_continued_steps += 1
-            return step
+            return (*step, not crossed)
 
     def run(
         self,
@@ -490,7 +493,7 @@ class ViscoelasticStepper:
                 stay = start is not state
                 continue
             stay = False
-            _, coeffs, ev, info, jumped = step
+            _, coeffs, ev, info, jumped, continued = step
             a_new = None if jumped or misses >= MAX_BAND_MISSES else self._edge_left_band(ev, model)
             if a_new is not None:  # redo the step on a grid at the new edge
                 stats.n_rejected += 1
@@ -501,10 +504,12 @@ class ViscoelasticStepper:
             misses = 0
             stats.n_newton += info["iterations"]
             tol = self._error_tolerance(ev)
-            if jumped or ev.model is not model or model.GT is not state.ev.model.GT:
+            if jumped or continued or ev.model is not model or model.GT is not state.ev.model.GT:
                 # a jump restarts the extrapolation (and may change grid); so
                 # does a new rung of reference operators: the states differ
-                # there by the change of discretization, which no step reduces
+                # there by the change of discretization, which no step reduces;
+                # and next to a fold the extrapolation error is the fold's
+                # square-root singularity, which no step reduces either
                 linear = None
             err = self._step_error(ev, linear)
             if linear is not None and control.too_large(err, tol, rate):
@@ -513,7 +518,7 @@ class ViscoelasticStepper:
                 continue
             records.append(StepRecord(t_new, ev, info["iterations"], info["residual"], dt, jumped))
             restart = jumped or bool(np.any(np.abs(corners - t_new) <= 1e-12 * t_end))
-            past = [] if restart else (past + [(state.t, state.ev)])[-2:]
+            past = [] if restart or continued else (past + [(state.t, state.ev)])[-2:]
             edges = [] if restart else (edges + [(t_new, contact_edge(ev))])[-EDGE_HISTORY:]
             hint = []
             stats.n_grid_moves += start is not state
@@ -522,6 +527,9 @@ class ViscoelasticStepper:
                 report(progress, state.t / t_end,
                        contact=(edges[-1][1] if edges else contact_edge(state.ev)) > 0,
                        corners=corners / t_end if len(records) == 2 else None)
+            # next to a fold the steps double (err = 0) until one crosses it
+            # and jumps: the error estimate would hold them at the floor,
+            # crawling up to the fold in steps of MIN_DH0 (1e-6 z0)
             control.accept(err, tol, restart, rate)
         stats.n_factorizations = cache.n_factorizations
         return records, stats
