@@ -24,8 +24,8 @@ far DOFs follow linearly and eliminating them exactly leaves
 solved by :func:`fem.newton.newton_condensed` (same globalization:
 line search, trust region at folds). The far-field force is then
 recomputed from the whole surface displacement ``s = s_b + C f`` and
-the active problem corrected with chord steps of its last Cholesky
-factor: a fixed-point iteration with contraction ``q ~ |C T_F|`` (small,
+the active problem corrected with Newton steps (CG preconditioned by
+its last Cholesky factor): a fixed-point iteration with contraction ``q ~ |C T_F|`` (small,
 because every far gap is large). It stops when one far-field update
 moves s by less than ``far_tol``. That last change ``delta`` bounds the
 remaining error by ``delta q / (1 - q) <= delta`` as long as ``q <= 1/2``
@@ -49,7 +49,7 @@ from dataclasses import replace
 import numpy as np
 import scipy.linalg as sla
 
-from fem.newton import NewtonInfo, cho_solve, newton_condensed
+from fem.newton import NewtonInfo, hessian_solve, newton_condensed
 from vecontact.errors import NewtonFailure
 
 __all__ = ["ContactLocal"]
@@ -125,7 +125,10 @@ class ContactLocal:
         K = sla.cho_solve(cho, np.eye(n_a), check_finite=False)
         self._stiffness = 0.5 * (K + K.T)
         rows = self._row_last < n_a
-        self._active = (self.traction.restricted(rows, n_a), ~rows)
+        # the far points' nodal force starts at the lowest DOF they touch
+        far_dofs = self.traction.Phi[~rows].indices
+        far_start = int(far_dofs.min()) if len(far_dofs) else n
+        self._active = (self.traction.restricted(rows, n_a), ~rows, far_start)
         self._last_factor = {}  # factors of the former zone do not fit
         self.n_active = n_a
         self.n_rebuilds += 1
@@ -167,24 +170,26 @@ class ContactLocal:
 
     def _solve_zone(self, scale, s_b, h0, s0, *, tol, far_tol, max_iterations):
         n_a = self.n_active
-        C = self.compliance / scale
+        C = self.compliance  # of the unit scale: products are divided by ``scale``
         K = scale * self._stiffness
-        trac_a, far = self._active
+        trac_a, far, far_start = self._active
         full = self.traction
 
         def far_force(s):
+            """Far-field nodal force; zero on the DOFs before ``far_start``."""
             p, _ = full.forces.traction(full.gap(s, h0))
-            return full._PhiT @ np.where(far, full.weights * p, 0.0)
+            return (full._PhiT @ np.where(far, full.weights * p, 0.0))[far_start:]
 
         def whole(s_a):
             """Surface displacement for the active solution and the current lag."""
             f_a, _ = trac_a.force_vector(s_a, h0)
-            out = s_star + C[:, :n_a] @ f_a
+            out = np.empty(len(s_star))
             out[:n_a] = s_a
+            out[n_a:] = s_star[n_a:] + (C[n_a:, :n_a] @ f_a) / scale
             return out, f_a
 
         f_far = far_force(s0)
-        s_star = s_b + C @ f_far
+        s_star = s_b + (C[:, far_start:] @ f_far) / scale
         s_a, info = newton_condensed(K, s_star[:n_a], trac_a, h0, s0[:n_a], tol=tol,
                                      max_iterations=max_iterations,
                                      start_factor=self._last_factor.get(scale))
@@ -199,11 +204,12 @@ class ContactLocal:
             if passes > MAX_PASSES:
                 raise _ZoneTooSmall(f"no far-field convergence in {MAX_PASSES} passes", s)
             f_new = far_force(s)
-            s_star = s_star + C @ (f_new - f_far)
+            s_star = s_star + (C[:, far_start:] @ (f_new - f_far)) / scale
             f_far = f_new
-            # chord step of the active problem under the new far-field load
+            # Newton correction of the active problem under the new far-field load
             g = K @ (s_a - s_star[:n_a]) - f_a
-            s_a = s_a - cho_solve(info.factor, g)
+            s_a = s_a - hessian_solve(trac_a, h0, s_a, info.factor, g,
+                                      atol=0.1 * far_tol)
             s_new, f_a = whole(s_a)
             delta = float(np.max(np.abs(s_new - s)))
             s = s_new

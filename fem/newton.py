@@ -22,9 +22,22 @@ extended to a block Krylov subspace of the Hessian (block Lanczos).
 So it leaves a degenerate saddle along negative curvature in a few steps
 instead of creeping off it with shifted Newton steps, and the descent
 lands on the next stable branch. The full path is a plain
-reference and only line-searches. Once Newton converges quadratically
-the condensed path keeps its Cholesky factor for chord steps while they
-contract, and refactors when they stop doing so.
+reference and only line-searches.
+
+Kept factors. A dense Cholesky of the condensed Hessian costs ~35
+triangular solves at n = 2700 (single thread), and between iterations
+and steps the Hessian ``S - T`` changes only in the traction tangent T,
+mostly near the contact edge. So the condensed path solves for its
+Newton directions with conjugate gradients preconditioned by the factor
+of an earlier Hessian (the previous step's, to begin with) and factors
+afresh only when CG needs many iterations, fails to converge, or meets
+negative curvature (the Cholesky of the current Hessian then decides
+between a Newton and a trust-region step). An inexact Newton direction
+with a relative residual ``CG_RTOL`` converges linearly at about that
+rate, so the convergence test ``max |delta s| < tol`` keeps its meaning.
+The line search needs no products with the dense block: with ``K d``
+known from the solve, the quadratic part of the energy along ``d`` is a
+polynomial in the step length.
 
 References
 ----------
@@ -47,15 +60,35 @@ from scipy.sparse.linalg import splu
 
 from vecontact.errors import NewtonFailure
 
-__all__ = ["NewtonInfo", "cho_solve", "newton_condensed", "newton_full"]
+__all__ = ["HessianFactor", "NewtonInfo", "cho_solve", "hessian_solve", "newton_condensed",
+           "newton_full", "pcg"]
 
 log = logging.getLogger(__name__)
 #: block Krylov depth of the trust-region subspace
 KRYLOV_BLOCKS = 8
-#: keep the factor after a full Newton step this much smaller than the previous one
-CHORD_ONSET = 0.1
-#: and use it while every chord step shrinks at least this much
+#: relative accuracy (max norm, estimated) of the CG solves for a Newton direction, at most
+CG_RTOL = 1e-3
+#: ... and never tighter than this share of the Newton tolerance (absolute)
+CG_ATOL = 0.1
+#: Newton's quadratic constant c (|d_next| = c |d|^2, in 1/z0): the start and the bounds of
+#: its estimate (measured 6-9 / z0 in contact at R_s = 20 um; a small c only costs CG work)
+QUAD_START = 1.0
+QUAD_MIN = 0.1
+QUAD_MAX = 100.0
+#: triangular solve pairs of a CG solve that a fresh factor would need too
+CG_BASE = 2
+#: CG gives up here and the Hessian is factored at this iterate
+MAX_CG = 40
+#: where CG meets negative curvature (or below CG_MIN_BLOCK), chord steps with the
+#: factor go on while each shrinks at least this much
 CHORD_CONTRACTION = 0.3
+#: below CG_MIN_BLOCK, keep the factor after a full Newton step this much smaller
+#: than the previous one
+CHORD_ONSET = 0.1
+#: smallest block that solves by CG: below it a factorization costs only a few
+#: chord steps and the sparse work per CG iteration does not pay (measured: 25 %
+#: slower at n = 420)
+CG_MIN_BLOCK = 1000
 #: energy changes below this share of the energy are round-off
 ENERGY_ROUNDOFF = 1e-14
 
@@ -69,27 +102,30 @@ class NewtonInfo:
     passes: int = 0  #: far-field updates of the contact-local block
     far_error: float = 0.0  #: m, last far-field change (bounds the lag error)
     contraction: float = 0.0  #: measured contraction of the far-field iteration
-    #: Cholesky factor (scipy cho_factor) of the last Hessian used: for the
-    #: caller's chord steps and as the start of the next step
+    n_factor: int = 0  #: dense Cholesky factorizations of the Hessian
+    n_cg: int = 0  #: preconditioned CG iterations
+    #: :class:`HessianFactor` of the newest Hessian factored: the
+    #: preconditioner of the caller's corrections and of the next step
     factor: object = field(default=None, repr=False, compare=False)
 
 
-def _line_search(energy, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
+def _line_search(energy_at, x, d, grad_dot_d, gap_ok, step_limit, max_halvings=40):
     """Backtracking (Armijo) on the energy; the full step where the energy cannot tell.
 
-    Near convergence the decrease ``-g.d`` falls below the round-off of
-    the energy (~1e-16 of its parts), and comparing energies would cut
-    good Newton steps at random; there a full step no longer than
-    ``step_limit`` (m) is taken as it is.
+    ``energy_at(alpha)`` is the energy at ``x + alpha d`` (J). Near
+    convergence the decrease ``-g.d`` falls below the round-off of the
+    energy (~1e-16 of its parts), and comparing energies would cut good
+    Newton steps at random; there a full step no longer than
+    ``step_limit`` (m) is taken as it is. Returns ``(x_new, alpha)``.
     """
-    e0 = energy(x)
+    e0 = energy_at(0.0)
     if -grad_dot_d <= 1e-12 * abs(e0) and np.max(np.abs(d)) <= step_limit and gap_ok(x + d):
         return x + d, 1.0
     alpha = 1.0
     for _ in range(max_halvings):
         xn = x + alpha * d
         if gap_ok(xn):
-            en = energy(xn)
+            en = energy_at(alpha)
             if en <= e0 + 1e-4 * alpha * grad_dot_d or abs(en - e0) <= ENERGY_ROUNDOFF * abs(e0):
                 return xn, alpha
         alpha *= 0.5
@@ -131,6 +167,36 @@ def _trust_region_step(lam: np.ndarray, Q: np.ndarray, g: np.ndarray, radius: fl
                 break
         dq = -gq / (lam + b)
     return Q @ dq, float(gq @ dq + 0.5 * np.sum(lam * dq**2))
+
+
+def _trust_region_iteration(H, g, s, previous, radius, energy, gap_ok):
+    """One trust-region iteration on an indefinite Hessian H: ``(s, step, radius)``."""
+    # trust region on the block Krylov subspace of the gradient, a direction
+    # of negative curvature and the previous step: it holds the Cauchy step
+    # and the lowest Ritz modes, at the cost of one LDL^T and a few dozen
+    # products instead of a full eigendecomposition (~10x cheaper at n = 2700)
+    start = [g, _negative_curvature(H)] + ([previous] if previous is not None else [])
+    V = _block_krylov(H, np.column_stack(start), KRYLOV_BLOCKS)
+    lam, W = np.linalg.eigh(V.T @ (H @ V))
+    gv = V.T @ g
+    e0 = energy(s)
+    for _ in range(60):
+        dv, predicted = _trust_region_step(lam, W, gv, radius)
+        d = V @ dv
+        trial = s + d
+        ratio = -1.0
+        if gap_ok(trial):
+            actual = energy(trial) - e0
+            ratio = actual / predicted if predicted < 0 else -1.0
+            if abs(actual) <= ENERGY_ROUNDOFF * abs(e0) and predicted > -ENERGY_ROUNDOFF * abs(e0):
+                ratio = 1.0  # both below the round-off of the energy
+        if ratio < 0.25:
+            radius *= 0.25
+        elif ratio > 0.75 and np.linalg.norm(d) > 0.99 * radius:
+            radius *= 2.0
+        if ratio > 0.0:
+            return trial, d, radius
+    raise NewtonFailure(f"trust region collapsed (radius {radius:.3g} m)")
 
 
 def _negative_curvature(H: np.ndarray) -> np.ndarray:
@@ -189,20 +255,91 @@ def cho_solve(cho, x):
     return out
 
 
-def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60,
-                     start_factor=None):
-    """Solve the condensed step problem; return (s, NewtonInfo).
+class HessianFactor:
+    """Cholesky factor of a Hessian ``K - T`` of the condensed problem.
 
-    ``tol`` is the convergence limit on ``max |delta s|`` (m); only a
-    Newton step on a positive definite Hessian can converge.
-    ``start_factor``: Cholesky factor of an earlier Hessian of the same
-    block (the previous step's) to begin with chord steps: between steps
-    the Hessian changes only where the gap did, and a chord step costs
-    two triangular solves against a factorization (~1/14 of it at
-    n = 1400, measured).
+    ``extra`` counts the CG solves spent beyond what a fresh factor would
+    need (``CG_BASE`` per solve); the factor is renewed once they cost as
+    much as a factorization (:func:`factor_cost`).
     """
+
+    def __init__(self, cho: tuple, tangent: sp.csr_matrix):
+        self.cho = cho  #: scipy cho_factor of ``K - T``
+        self.tangent = tangent  #: the traction tangent T (N/m) it was factored with
+        self.extra = 0
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return cho_solve(self.cho, b)
+
+    @property
+    def worn(self) -> bool:
+        """The CG solves beyond ``CG_BASE`` have cost a factorization."""
+        return self.extra >= factor_cost(len(self.cho[0]))
+
+
+def factor_cost(n: int) -> float:
+    """A dense Cholesky of size n in triangular solve pairs (measured ~n/80 here, single thread)."""
+    return max(4.0, n / 80.0)
+
+
+def pcg(factor: HessianFactor, T, b, *, atol: float, rel: float = CG_RTOL, quad: float = 0.0,
+        max_iterations: int = MAX_CG):
+    """Solve ``(K - T) x = b`` by CG preconditioned with the factor of ``K - T_f``.
+
+    ``T`` (sparse, N/m) is the current traction tangent and ``T_f`` the
+    factor's, so ``K - T = (K - T_f) + (T_f - T)``: with ``z = M^-1 r`` the
+    products ``(K - T_f) p`` follow from the CG recurrences (``(K - T_f) z
+    = r``), and an iteration costs one triangular solve pair and a sparse
+    product, no product with the dense K. ``z`` estimates the error of x;
+    CG stops when ``max |z| <= max(atol, e max |x|)`` with ``e = rel``, or
+    ``e = min(rel, quad max |x|)`` for ``quad > 0`` (1/m: the error that
+    Newton's quadratic convergence leaves anyway), and returns ``x + z``.
+    Returns ``(x, (K - T) x, solves, error estimate)``, or None when CG
+    meets a direction of non-positive curvature or does not converge.
+    """
+    E = factor.tangent - T
+    x = np.zeros_like(b)
+    r = b.copy()
+    z = factor.solve(r)
+    p, rz, Hf_p = z, r @ z, r.copy()  # Hf_p = (K - T_f) p
+    for k in range(1, max_iterations + 1):
+        xm, err = np.max(np.abs(x)), np.max(np.abs(z))
+        e = min(rel, quad * xm) if quad > 0.0 else rel
+        if err <= max(atol, e * xm):
+            # the last chord correction is free: (K - T) z = r + E z
+            factor.extra += max(0, k - CG_BASE)
+            return x + z, b + E @ z, k, err
+        Hp = Hf_p + E @ p
+        curvature = p @ Hp
+        if not curvature > 0.0:
+            return None
+        step = rz / curvature
+        x += step * p
+        r -= step * Hp
+        z = factor.solve(r)
+        rz, rz_old = r @ z, rz
+        beta = rz / rz_old
+        p = z + beta * p
+        Hf_p = r + beta * Hf_p
+    return None
+
+
+def hessian_solve(traction, h0, s, factor: HessianFactor, b, *, atol: float):
+    """``(K - T(s))^-1 b`` (m) to ``CG_RTOL`` (or ``atol``, m) with ``factor`` as preconditioner.
+
+    Below ``CG_MIN_BLOCK`` DOFs, and where CG fails, the chord step ``(K - T_f)^-1 b``.
+    """
+    if len(b) < CG_MIN_BLOCK:
+        return factor.solve(b)
+    sol = pcg(factor, traction.tangent(s, h0), b, atol=atol)
+    return factor.solve(b) if sol is None else sol[0]
+
+
+def _newton_cg(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_factor):
+    """Newton directions by CG with kept factors (module docstring); see newton_condensed."""
     s = s0.copy()
-    radius = traction.forces.z0  # initial trust radius (m); adapted below
+    z0 = traction.forces.z0
+    radius = z0  # initial trust radius (m); adapted below
 
     def energy(x):
         d = x - s_b
@@ -211,73 +348,161 @@ def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60,
     def gap_ok(x):
         return bool(np.all(traction.gap(x, h0) > 0.0))
 
+    def info(it, g, n_trust):
+        return NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
+                          factor=last_factor, n_factor=n_factor, n_cg=n_cg)
+
     n_trust, previous = 0, None
-    chord, last = start_factor, math.inf  # Cholesky factor kept while Newton contracts fast
+    n_factor = n_cg = 0
+    factor, last_factor = start_factor, start_factor  # CG preconditioner; the newest factor
+    last_chord = None  # size of the last chord step (m); inf: none until the next factor
+    quad, last_full = QUAD_START / z0, None  # Newton's constant c (1/m); the last full step (m)
+    Kr = schur @ (s - s_b)  # kept up to date along the steps: no dense product per iteration
+    for it in range(1, max_iterations + 1):
+        f, _ = traction.force_vector(s, h0)
+        g = Kr - f
+        T = traction.tangent(s, h0)
+        d, err, chord = None, 0.0, False
+        if factor is not None:
+            sol = pcg(factor, T, -g, atol=CG_ATOL * tol, quad=quad)
+            if sol is not None:
+                d, Hd, k, err = sol
+                n_cg += k
+                last_chord = None
+            elif last_chord is None or last_chord < math.inf:
+                # CG met negative curvature of the Hessian here (typically at the
+                # start of a step, away from the solution): a chord step with the
+                # factor still descends; keep taking them while they contract
+                d = -factor.solve(g)
+                Hd, chord = -g - (T - factor.tangent) @ d, True
+                n_cg += 1
+                size = np.max(np.abs(d))
+                if last_chord is not None and size > CHORD_CONTRACTION * last_chord:
+                    d = None  # chord steps do not contract: factor here
+                elif size < 0.5 * tol and last_chord is not None:
+                    return s + d, info(it, g, n_trust)  # error <= size / (1 - contraction)
+                else:
+                    last_chord = size
+        if d is None:
+            last_chord = math.inf  # no chord steps until the next factor
+            try:
+                cho = sla.cho_factor(schur - T.toarray(), check_finite=False)
+            except np.linalg.LinAlgError:
+                cho = None
+            if cho is not None:
+                factor = last_factor = HessianFactor(cho, T)
+                n_factor += 1
+                d, Hd, last_chord = -cho_solve(cho, g), -g, None
+        if d is not None:
+            size = np.max(np.abs(d))
+            if size < tol and not chord:
+                return s + d, info(it, g, n_trust)
+            if last_full is not None and size <= 0.1 * last_full and not chord:
+                quad = min(max(size / last_full**2, QUAD_MIN / z0), QUAD_MAX / z0)
+                if quad * size**2 + err <= 0.5 * tol and gap_ok(s + d):
+                    return s + d, info(it, g, n_trust)
+            Kd = Hd + T @ d
+            # energy along d: quadratic part from K r and K d, no dense product
+            q0, q1, q2 = 0.5 * ((s - s_b) @ Kr), d @ Kr, 0.5 * (d @ Kd)
+            s_new, alpha = _line_search(
+                lambda a, x=s, d=d, q=(q0, q1, q2): q[0] + a * (q[1] + a * q[2])
+                + traction.energy(x + a * d, h0), s, d, g @ d, gap_ok, z0)
+            Kr = Kr + alpha * Kd
+            s, previous = s_new, s_new - s
+            last_full = size if alpha == 1.0 and not chord else None
+            if factor.worn or alpha < 1.0:
+                # the factor no longer pays, or the step left the quadratic
+                # regime: factor (and test convexity) at the next iterate
+                factor = None
+            continue
+        factor, last_full = None, None
+        n_trust += 1
+        s, previous, radius = _trust_region_iteration(schur - T.toarray(), g, s, previous, radius,
+                                                      energy, gap_ok)
+        Kr = schur @ (s - s_b)
+    raise NewtonFailure(f"no convergence in {max_iterations} iterations")
+
+
+def _newton_chord(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_factor):
+    """Small blocks: chord steps with a kept factor while they contract (see newton_condensed)."""
+    s = s0.copy()
+    z0 = traction.forces.z0
+    radius = z0  # initial trust radius (m); adapted below
+
+    def energy(x):
+        d = x - s_b
+        return 0.5 * d @ (schur @ d) + traction.energy(x, h0)
+
+    def gap_ok(x):
+        return bool(np.all(traction.gap(x, h0) > 0.0))
+
+    n_trust, previous, n_factor, n_solve = 0, None, 0, 0
+    chord, last = start_factor, math.inf  # factor kept while Newton contracts fast
     for it in range(1, max_iterations + 1):
         f, _ = traction.force_vector(s, h0)
         g = schur @ (s - s_b) - f
         if chord is not None:
             # chord step with the factor of an earlier iterate: in the quadratic
             # regime the Hessian barely changes and refactoring is most of the cost
-            d = -cho_solve(chord, g)
+            d = -chord.solve(g)
+            n_solve += 1
             size = np.max(np.abs(d))
             if size <= CHORD_CONTRACTION * last:
                 if size < 0.5 * tol:  # error <= size / (1 - contraction)
                     return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))),
-                                             active=len(s), factor=chord)
-                s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
+                                             active=len(s), factor=chord, n_factor=n_factor,
+                                             n_cg=n_solve)
+                s_new, alpha = _line_search(lambda a, x=s, d=d: energy(x + a * d), s, d, g @ d,
+                                            gap_ok, z0)
                 s, previous, last = s_new, s_new - s, size
                 if alpha < 1.0:
                     chord = None
                 continue
             chord = None  # poor contraction: refactor at this iterate
-        H = schur - traction.tangent(s, h0).toarray()
+        T = traction.tangent(s, h0)
+        H = schur - T.toarray()
         try:
             cho = sla.cho_factor(H, check_finite=False)
         except np.linalg.LinAlgError:
             cho = None
         if cho is not None:
+            n_factor += 1
             d = -cho_solve(cho, g)
             size = np.max(np.abs(d))
+            factor = HessianFactor(cho, T)
             if size < tol:
                 return s + d, NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
-                                         factor=cho)
-            s_new, alpha = _line_search(energy, s, d, g @ d, gap_ok, traction.forces.z0)
+                                         factor=factor, n_factor=n_factor, n_cg=n_solve)
+            s_new, alpha = _line_search(lambda a, x=s, d=d: energy(x + a * d), s, d, g @ d,
+                                        gap_ok, z0)
             if alpha == 1.0 and size <= CHORD_ONSET * last:
-                chord = cho  # quadratic convergence has set in
+                chord = factor  # quadratic convergence has set in
             s, previous, last = s_new, s_new - s, size
             continue
         last = math.inf
         n_trust += 1
-        # trust region on the block Krylov subspace of the gradient, a direction
-        # of negative curvature and the previous step: it holds the Cauchy step
-        # and the lowest Ritz modes, at the cost of one LDL^T and a few dozen
-        # products instead of a full eigendecomposition (~10x cheaper at n = 2700)
-        start = [g, _negative_curvature(H)] + ([previous] if previous is not None else [])
-        V = _block_krylov(H, np.column_stack(start), KRYLOV_BLOCKS)
-        lam, W = np.linalg.eigh(V.T @ (H @ V))
-        gv = V.T @ g
-        e0 = energy(s)
-        for _ in range(60):
-            dv, predicted = _trust_region_step(lam, W, gv, radius)
-            d = V @ dv
-            trial = s + d
-            ratio = -1.0
-            if gap_ok(trial):
-                actual = energy(trial) - e0
-                ratio = actual / predicted if predicted < 0 else -1.0
-                if abs(actual) <= ENERGY_ROUNDOFF * abs(e0) and predicted > -ENERGY_ROUNDOFF * abs(e0):
-                    ratio = 1.0  # both below the round-off of the energy
-            if ratio < 0.25:
-                radius *= 0.25
-            elif ratio > 0.75 and np.linalg.norm(d) > 0.99 * radius:
-                radius *= 2.0
-            if ratio > 0.0:
-                s, previous = trial, d
-                break
-        else:
-            raise NewtonFailure(f"trust region collapsed (radius {radius:.3g} m)")
+        s, previous, radius = _trust_region_iteration(H, g, s, previous, radius, energy, gap_ok)
     raise NewtonFailure(f"no convergence in {max_iterations} iterations")
+
+
+def newton_condensed(schur, s_b, traction, h0, s0, *, tol, max_iterations=60,
+                     start_factor=None):
+    """Solve the condensed step problem; return (s, NewtonInfo).
+
+    ``tol`` is the convergence limit on ``max |delta s|`` (m): the last
+    Newton step, or in the quadratic regime its estimated remaining error
+    (chord steps: ``size / (1 - contraction)``; CG: ``c |d|^2`` with ``c``
+    measured from the previous steps, plus the CG error) is below it. Only
+    a Newton step on a positive definite Hessian (solved directly or by
+    CG) can converge. ``start_factor``: a :class:`HessianFactor` of an
+    earlier Hessian of the same block (the previous step's) to begin
+    with. Blocks of at least ``CG_MIN_BLOCK`` DOFs solve for the Newton
+    directions by CG with kept factors, smaller ones take chord steps
+    with a kept factor while they contract (module docstring).
+    """
+    solver = _newton_cg if len(s0) >= CG_MIN_BLOCK else _newton_chord
+    return solver(schur, s_b, traction, h0, s0, tol=tol, max_iterations=max_iterations,
+                  start_factor=start_factor)
 
 
 def newton_full(A, b, free, surface, traction, h0, u0, *, tol, max_iterations=60):
@@ -305,5 +530,6 @@ def newton_full(A, b, free, surface, traction, h0, u0, *, tol, max_iterations=60
         d[free] = -splu(J).solve(g[free])
         if np.max(np.abs(d[surface])) < tol:
             return u + d, NewtonInfo(it, 0, float(np.max(np.abs(g[free]))))
-        u, _ = _line_search(energy, u, d, g[free] @ d[free], gap_ok, traction.forces.z0)
+        u, _ = _line_search(lambda a, x=u, d=d: energy(x + a * d), u, d, g[free] @ d[free], gap_ok,
+                            traction.forces.z0)
     raise NewtonFailure(f"no convergence in {max_iterations} iterations")

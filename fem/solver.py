@@ -60,6 +60,8 @@ class _Row(NamedTuple):
     passes: int  #: far-field passes of the contact-local block
     far_error: float  #: m, its last far-field change
     contraction: float  #: its measured contraction
+    n_factor: int  #: dense Cholesky factorizations of the nonlinear block
+    n_cg: int  #: preconditioned CG iterations
 
 
 class _ProfileRow(NamedTuple):
@@ -95,7 +97,7 @@ class _Recorder:
         force = m.traction.total_force(s, state.h0)
         a = contact_radius(m.surface_r, gap, self.z0)[0]
         newton = {"iterations": 0, "shifted": 0, "residual": 0.0, "active": 0, "passes": 0,
-                  "far_error": 0.0, "contraction": 0.0}
+                  "far_error": 0.0, "contraction": 0.0, "n_factor": 0, "n_cg": 0}
         if info:
             newton = {key: getattr(info, key) for key in newton}
         self.rows.append(_Row(t=state.t, h0=state.h0, force=force, u0=-m.mirror * s[0],
@@ -272,6 +274,10 @@ def _result(case, res, model, system, rec, n_rejected, wall, mesher=None) -> Res
         "far_passes": int(rec.column("passes").sum()),
         "max_far_error_m": float(rec.column("far_error").max()),
         "max_far_contraction": float(rec.column("contraction").max()),
+        # dense Cholesky factorizations of the nonlinear block and CG iterations
+        # (accepted steps; fem.newton)
+        "n_block_factorizations": int(rec.column("n_factor").sum()),
+        "n_cg": int(rec.column("n_cg").sum()),
     }
     if mesher:
         diagnostics.update(mesher.diagnostics())
