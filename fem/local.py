@@ -62,6 +62,9 @@ MAX_CONTRACTION = 0.5
 MAX_GAP_GROWTH = 16.0
 #: far-field updates before the zone is grown
 MAX_PASSES = 12
+#: relative accuracy of a far-field pass's correction (CG on large blocks): a pass
+#: then contracts by about max(PASS_RTOL, q_far), well below MAX_CONTRACTION
+PASS_RTOL = 0.03
 #: Hessian factors kept for the next steps (by stiffness scale, i.e. step size)
 KEEP_FACTORS = 4
 #: pad the zone by this share of its size (at least MIN_PAD DOFs) ...
@@ -209,7 +212,7 @@ class ContactLocal:
             # Newton correction of the active problem under the new far-field load
             g = K @ (s_a - s_star[:n_a]) - f_a
             s_a = s_a - hessian_solve(trac_a, h0, s_a, info.factor, g,
-                                      atol=0.1 * far_tol)
+                                      atol=0.1 * far_tol, rel=PASS_RTOL)
             s_new, f_a = whole(s_a)
             delta = float(np.max(np.abs(s_new - s)))
             s = s_new

@@ -324,14 +324,15 @@ def pcg(factor: HessianFactor, T, b, *, atol: float, rel: float = CG_RTOL, quad:
     return None
 
 
-def hessian_solve(traction, h0, s, factor: HessianFactor, b, *, atol: float):
-    """``(K - T(s))^-1 b`` (m) to ``CG_RTOL`` (or ``atol``, m) with ``factor`` as preconditioner.
+def hessian_solve(traction, h0, s, factor: HessianFactor, b, *, atol: float,
+                  rel: float = CG_RTOL):
+    """``(K - T(s))^-1 b`` (m) to ``rel`` (or ``atol``, m) with ``factor`` as preconditioner.
 
     Below ``CG_MIN_BLOCK`` DOFs, and where CG fails, the chord step ``(K - T_f)^-1 b``.
     """
     if len(b) < CG_MIN_BLOCK:
         return factor.solve(b)
-    sol = pcg(factor, traction.tangent(s, h0), b, atol=atol)
+    sol = pcg(factor, traction.tangent(s, h0), b, atol=atol, rel=rel)
     return factor.solve(b) if sol is None else sol[0]
 
 
