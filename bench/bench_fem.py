@@ -13,8 +13,12 @@
    R_s = 10 um, and (``--refined``) one uniform mesh refinement at 10 um.
 
 Run one at a time on a shared machine: ``python bench/bench_fem.py``.
-The 100 um rows dominate (the loop ~14 min CPU, the whole-block short
-drive longer); ``--radii 10,20`` takes a few minutes.
+The 100 um rows dominate (the loop ~8 min CPU, the whole-block short
+drive a few minutes); ``--radii 10,20`` takes a few minutes;
+``--speedup-radii`` runs the short drives at other radii than the table.
+Besides times, the table counts the dense Cholesky factorizations (all
+``scipy.linalg.cho_factor`` calls) and the triangular solve pairs of
+the Newton blocks (CG iterations and chord steps, accepted steps).
 """
 
 from __future__ import annotations
@@ -31,10 +35,38 @@ from vecontact.case import default_case
 from vecontact.observables import summary
 
 
+class _CholeskyCount:
+    """Counts every dense Cholesky (scipy.linalg.cho_factor) while active: the Newton blocks,
+    their failed attempts at folds and the zone rebuilds (``fem.local``)."""
+
+    def __init__(self):
+        self.calls, self.gflop = 0, 0.0
+
+    def __enter__(self):
+        import scipy.linalg as sla
+
+        self._sla, self._orig = sla, sla.cho_factor
+
+        def counted(a, *args, **kwargs):
+            self.calls += 1
+            self.gflop += len(a) ** 3 / 3e9
+            return self._orig(a, *args, **kwargs)
+
+        sla.cho_factor = counted
+        return self
+
+    def __exit__(self, *exc):
+        self._sla.cho_factor = self._orig
+
+
 def _timed(fn, case):
-    cpu, wall = time.process_time(), time.perf_counter()
-    r = fn(case)
-    return r, time.process_time() - cpu, time.perf_counter() - wall
+    with _CholeskyCount() as chol:
+        cpu, wall = time.process_time(), time.perf_counter()
+        r = fn(case)
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    r.diagnostics["bench_cholesky_calls"] = chol.calls
+    r.diagnostics["bench_cholesky_gflop"] = chol.gflop
+    return r, cpu, wall
 
 
 def _halfspace_refined(case):
@@ -51,12 +83,13 @@ def _row(label, case, hs: bool):
     s, d = summary(r), r.diagnostics
     pull = s["pull_off_force_N"]
     text = (f"{label:<10} {r.settings['n_dofs']:>7d} {r.settings['n_surface_dofs']:>6d} "
-            f"{d['max_block_size']:>6d} {len(r):>6d} {cpu:>8.1f} {wall:>8.1f} "
-            f"{pull * 1e9:>11.3f}")
+            f"{d['max_block_size']:>6d} {len(r):>6d} {d['n_rejected']:>5d} "
+            f"{d['bench_cholesky_calls']:>6d} {d['bench_cholesky_gflop']:>7.0f} {d['n_cg']:>7d} "
+            f"{cpu:>8.1f} {wall:>8.1f} {pull * 1e9:>11.4f}")
     if hs:
         ref = _halfspace_refined(case)
         p_ref = summary(ref)["pull_off_force_N"]
-        text += f" {p_ref * 1e9:>11.3f} {100 * (pull / p_ref - 1):>+8.3f}"
+        text += f" {p_ref * 1e9:>11.4f} {100 * (pull / p_ref - 1):>+8.3f}"
     print(text + f"   far-field err {d['max_far_error_m']:.1e} m, q {d['max_far_contraction']:.3f}",
           flush=True)
     return r
@@ -67,6 +100,8 @@ def main() -> None:
     ap.add_argument("--radii", default="10,20,100", help="R_s values in um (comma separated)")
     ap.add_argument("--no-halfspace", action="store_true")
     ap.add_argument("--no-speedup", action="store_true")
+    ap.add_argument("--no-table", action="store_true")
+    ap.add_argument("--speedup-radii", default=None, help="R_s values (um) of the short drives")
     ap.add_argument("--soft", action="store_true")
     ap.add_argument("--refined", action="store_true")
     args = ap.parse_args()
@@ -78,9 +113,12 @@ def main() -> None:
     print(format_quality(mesh_quality(m)))
 
     print("\ncase 3, 1 um/s, default FEM (method local); times in s; pull-off in nN")
-    print(f"{'R_s':<10} {'DOFs':>7} {'surf':>6} {'block':>6} {'steps':>6} {'cpu':>8} {'wall':>8} "
-          f"{'pull-off':>11} {'HS ref 4x':>11} {'diff %':>8}")
-    for radius in radii:
+    print("chol: dense Cholesky calls (GF: their n^3/3 in Gflop); solves: triangular solve pairs "
+          "(CG and chord) of accepted steps")
+    print(f"{'R_s':<10} {'DOFs':>7} {'surf':>6} {'block':>6} {'steps':>6} {'rej':>5} {'chol':>6} "
+          f"{'GF':>7} {'solves':>7} {'cpu':>8} {'wall':>8} {'pull-off':>11} {'HS ref 4x':>11} "
+          f"{'diff %':>8}")
+    for radius in [] if args.no_table else radii:
         _row(f"{radius * 1e6:g} um", default_case().with_overrides({"geometry.radius": radius}),
              not args.no_halfspace)
     if args.soft:
@@ -91,16 +129,20 @@ def main() -> None:
 
     if not args.no_speedup:
         print("\nshort drive 4 -> -2 nm: contact-local block vs whole surface block (CPU s)")
-        for radius in radii:
+        short_radii = radii if args.speedup_radii is None else [
+            float(x) * 1e-6 for x in args.speedup_radii.split(",") if x]
+        for radius in short_radii:
             short = default_case().with_overrides(
                 {"geometry.radius": radius, "drive.start": 4e-9, "drive.turn": -2e-9})
             loc, c_loc, _ = _timed(solve, short)
             whole, c_whole, _ = _timed(solve, short.with_overrides({"fem.method": "condensed"}))
             f_loc, f_whole = summary(loc)["pull_off_force_N"], summary(whole)["pull_off_force_N"]
-            print(f"R_s {radius * 1e6:5g} um: block {loc.diagnostics['max_block_size']:5d} of "
-                  f"{loc.settings['n_surface_dofs']:5d}, local {c_loc:7.1f} s, whole {c_whole:7.1f} s,"
-                  f" speed-up {c_whole / c_loc:5.2f}x, pull-off difference "
-                  f"{abs(f_loc / f_whole - 1):.1e}", flush=True)
+            dl, dw = loc.diagnostics, whole.diagnostics
+            print(f"R_s {radius * 1e6:5g} um: block {dl['max_block_size']:5d} of "
+                  f"{loc.settings['n_surface_dofs']:5d}, local {c_loc:7.1f} s "
+                  f"({dl['bench_cholesky_calls']} chol), whole {c_whole:7.1f} s "
+                  f"({dw['bench_cholesky_calls']} chol), speed-up {c_whole / c_loc:5.2f}x, "
+                  f"pull-off difference {abs(f_loc / f_whole - 1):.1e}", flush=True)
     print(f"peak memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 

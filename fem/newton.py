@@ -25,19 +25,28 @@ lands on the next stable branch. The full path is a plain
 reference and only line-searches.
 
 Kept factors. A dense Cholesky of the condensed Hessian costs ~35
-triangular solves at n = 2700 (single thread), and between iterations
-and steps the Hessian ``S - T`` changes only in the traction tangent T,
-mostly near the contact edge. So the condensed path solves for its
-Newton directions with conjugate gradients preconditioned by the factor
-of an earlier Hessian (the previous step's, to begin with) and factors
-afresh only when CG needs many iterations, fails to converge, or meets
-negative curvature (the Cholesky of the current Hessian then decides
-between a Newton and a trust-region step). An inexact Newton direction
-with a relative residual ``CG_RTOL`` converges linearly at about that
-rate, so the convergence test ``max |delta s| < tol`` keeps its meaning.
-The line search needs no products with the dense block: with ``K d``
-known from the solve, the quadratic part of the energy along ``d`` is a
-polynomial in the step length.
+triangular solve pairs at n = 2700 (single thread), and between
+iterations and steps the Hessian ``K - T`` changes only in the sparse
+traction tangent T, mostly near the contact edge. Blocks of at least
+``CG_MIN_BLOCK`` DOFs therefore solve for their Newton directions with
+conjugate gradients preconditioned by the factor of an earlier Hessian
+``K - T_f`` (the previous step's, to begin with); ``(K - T) p = (K - T_f) p
++ (T_f - T) p`` with the first term from the CG recurrences, so an
+iteration costs one solve pair and a sparse product, no product with
+the dense K. Each direction is solved only as accurately as Newton's
+quadratic convergence uses (``c |d|^2``, c measured), at least to
+``CG_ATOL`` of the tolerance, and Newton stops when that estimated
+remaining error is below half the tolerance. The factor is renewed at
+the current iterate ("rent or buy") once the CG solves beyond
+``CG_BASE`` per direction have cost a factorization, when CG fails, or
+after a cut line search; where CG meets negative curvature, chord steps
+with the factor go on while they contract, then the Cholesky of the
+current Hessian decides between a Newton and a trust-region step. The
+line search needs no product with K either: with ``K d`` known from the
+solve, the quadratic part of the energy along d is a polynomial in the
+step length. Smaller blocks (a factorization there costs only a few
+solves, and the sparse work per CG iteration does not pay) keep the
+factor for chord steps while they contract and refactor when they stop.
 
 References
 ----------

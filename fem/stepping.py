@@ -31,7 +31,7 @@ import numpy as np
 
 from fem.forms import stress
 from fem.linear import SurfaceFactor, surface_ordering
-from fem.local import ContactLocal
+from fem.local import KEEP_FACTORS, ContactLocal
 from fem.material import SphereLaw
 from fem.model import Model
 from fem.newton import NewtonInfo, newton_condensed, newton_full
@@ -155,6 +155,7 @@ class StepSystem:
             f = SurfaceFactor(A, self._order, len(self.model.surface))
             self.n_factorizations += 1
             self.factor_seconds += f.seconds
+            f.kept = {}  # Hessian factors of the whole surface block, by scale
             if self.method == "local":
                 f.local = ContactLocal(f.schur, self.model.traction, local_gap=self.local_gap)
                 self.factor_seconds += f.local.seconds
@@ -219,8 +220,16 @@ class StepSystem:
         if self.method == "local":
             return factor.local.solve(scale, s_b, h0, s_guess, tol=self.tol,
                                       far_tol=self.far_tol, max_iterations=self.max_iterations)
-        return newton_condensed(scale * factor.schur, s_b, m.traction, h0, s_guess, tol=self.tol,
-                                max_iterations=self.max_iterations)
+        # the previous step's Hessian factor of this step size starts the next one
+        # (as in the contact-local block)
+        s, info = newton_condensed(scale * factor.schur, s_b, m.traction, h0, s_guess,
+                                   tol=self.tol, max_iterations=self.max_iterations,
+                                   start_factor=factor.kept.get(scale))
+        factor.kept.pop(scale, None)
+        factor.kept[scale] = info.factor
+        if len(factor.kept) > KEEP_FACTORS:  # a few step sizes recur; forget the oldest
+            factor.kept.pop(next(iter(factor.kept)))
+        return s, info
 
     def _rebuild(self, s: np.ndarray, w: np.ndarray):
         """Bulk (u, eps, hist) of a :class:`SurfaceState` (module docstring)."""

@@ -49,6 +49,29 @@ def test_local_block_equals_whole_surface_block_on_a_drive():
     assert 0.0 <= d["max_far_contraction"] < 0.5
 
 
+def test_cg_path_of_the_local_block_equals_the_chord_path_of_the_whole_block(monkeypatch):
+    """The same drive with the CG Newton (fem.newton: kept factors precondition CG; used from
+    CG_MIN_BLOCK DOFs, so from ~1000 at R_s = 100 um) forced on the contact-local block,
+    against the whole surface block on its chord path (840 DOFs). Both converge to 1e-9 z0
+    (the CG path by its error estimate), the far field to 1e-7 z0: 1e-6 of the largest value
+    is the issue's bound, as above."""
+    import fem.newton
+
+    case = default_case().with_overrides({**BASE, "drive.start": 3e-9, "drive.turn": -0.5e-9})
+    whole = solve(case.with_overrides({"fem.method": "condensed"}))
+    assert whole.diagnostics["n_cg"] > 0  # chord solves
+    monkeypatch.setattr(fem.newton, "CG_MIN_BLOCK", 1)
+    local = solve(case)
+    d = local.diagnostics
+    assert len(local) == len(whole)
+    np.testing.assert_allclose(local.t, whole.t, rtol=1e-12)
+    for name in ("force", "u0", "h_center", "contact_radius"):
+        a, b = getattr(local, name), getattr(whole, name)
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6 * np.abs(b).max())
+    assert d["n_cg"] > 0 and d["n_block_factorizations"] > 0
+    assert 0.0 <= d["max_far_contraction"] < 0.5
+
+
 @pytest.fixture(scope="module")
 def step_setup():
     case = default_case().with_overrides(BASE)
