@@ -14,11 +14,13 @@ measures it against points far away in the half-space.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import splu
 from skfem import Basis, ElementTriP2, ElementVector
 
 from fem.forms import StrainOperator, unit_stiffness
@@ -26,7 +28,7 @@ from fem.traction import SurfaceTraction, sphere_sag
 from forces import VanDerWaals
 from meshes.graded import MeshSpec, build_sphere_mesh
 
-__all__ = ["Model", "build_model"]
+__all__ = ["Model", "build_model", "pole_compliance"]
 
 log = logging.getLogger(__name__)
 
@@ -84,3 +86,35 @@ def build_model(spec: MeshSpec, forces: VanDerWaals, *, mirror: float, intorder:
     return Model(mesh, basis, K_lam, K_mu, strain, fixed, free, surface, r,
                  sphere_sag(r, spec.sphere_radius), traction, spec.sphere_radius, mirror, spec,
                  {"mesh": t1 - t0, "assembly": t2 - t1})
+
+
+def pole_compliance(model: Model, youngs_modulus: float, poisson: float,
+                    contact_radius: float) -> float:
+    r"""Compliance of the pole beyond the half space's (m/N, per sphere).
+
+    The sphere (Young's modulus ``youngs_modulus`` Pa, Poisson ratio
+    ``poisson``, held as in the module docstring) under the Hertz
+    pressure ``p0 sqrt(1 - r^2/a^2)`` of radius ``a = contact_radius``
+    (m) along +z: its pole moves by ``u_z(0)`` relative to the holder,
+    the half space's surface by ``w0 = pi p0 a / (2 E*)`` relative to
+    infinity (``E* = E_s/(1 - nu^2)``). Returns ``(u_z(0) - w0) / F`` with
+    ``F = 2 pi p0 a^2 / 3``. It is the series compliance that the finite
+    body adds to (< 0: removes from) the half-space contact: of order
+    ``1/(E* R_s)`` (the material between the holder and infinity that
+    the sphere lacks, less what its free surface adds), so relative to
+    the contact compliance ``~1/(E* a)`` it is a first-order finite-size
+    effect in ``a/R_s``. Within the contact the deformation shape
+    ``u_z(0) - u_z(a)`` is the half space's to second order.
+    """
+    e_s, nu, a = float(youngs_modulus), float(poisson), float(contact_radius)
+    lam = e_s * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = e_s / (2 * (1 + nu))
+    tr = model.traction
+    pressure = np.sqrt(np.clip(1.0 - (tr.r / a) ** 2, 0.0, None))  # p0 = 1 Pa
+    f = np.zeros(model.basis.N)
+    f[model.surface] = tr.load_vector(pressure)
+    A = model.stiffness(lam, mu)[model.free][:, model.free].tocsc()
+    u = np.zeros(model.basis.N)
+    u[model.free] = splu(A).solve(f[model.free])
+    w0 = math.pi * a * (1 - nu**2) / (2 * e_s)
+    return float((u[model.surface[0]] - w0) / (2 * math.pi * a**2 / 3))

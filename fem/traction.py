@@ -139,6 +139,14 @@ class SurfaceTraction:
         """Gap h (m) at the quadrature points for surface ``u_z`` = s (m)."""
         return h0 + self.mirror * (self.sag + self.Phi @ s)
 
+    def load_vector(self, pressure: np.ndarray) -> np.ndarray:
+        """Nodal force (N, along +z) on the surface block of a given pressure.
+
+        ``pressure`` (Pa, > 0 pushing the sphere away from the counterface)
+        at the quadrature points (``self.r``).
+        """
+        return self._PhiT @ (self.weights * pressure)
+
     def force_vector(self, s: np.ndarray, h0: float) -> tuple[np.ndarray, np.ndarray]:
         """Nodal force on the surface block (N) and the gap (m)."""
         h = self.gap(s, h0)
