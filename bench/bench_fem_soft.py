@@ -141,10 +141,15 @@ def series_halfspace(case, compliance: float, iterations: int = 3):
 
     res = halfspace.solve(case)
     t, force = np.asarray(res.t), np.asarray(res.force)
+    # no knots between the start and 0.5 nm of drive past the jump in (the
+    # shift there is < 1e-12 m): a path drive with knots at the fold did not
+    # always cross it (R = 5 and 20 um, flat)
+    t_in = float(t[np.argmax(np.asarray(res.contact_radius) > 0)])
+    t_free = t_in + 0.5e-9 / case.drive.speed
     for _ in range(iterations):
         shift = compliance * _creep_response(case, t, force)
         h0 = np.asarray(case.drive.h0(t)) + shift
-        keep = np.concatenate(([True], np.diff(t) > 0))
+        keep = np.concatenate(([True], np.diff(t) > 0)) & ((t == t[0]) | (t >= t_free))
         path = case.with_overrides({
             "drive.kind": "path", "drive.start": None, "drive.turn": None, "drive.speed": None,
             "drive.points": [[float(a), float(b)] for a, b in zip(t[keep], h0[keep], strict=True)]})
