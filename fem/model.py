@@ -103,8 +103,10 @@ def pole_compliance(model: Model, youngs_modulus: float, poisson: float,
     ``1/(E* R_s)`` (the material between the holder and infinity that
     the sphere lacks, less what its free surface adds), so relative to
     the contact compliance ``~1/(E* a)`` it is a first-order finite-size
-    effect in ``a/R_s``. Within the contact the deformation shape
-    ``u_z(0) - u_z(a)`` is the half space's to second order.
+    effect in ``a/R_s``. The deformation shape within the contact,
+    ``u_z(0) - u_z(a)``, is the half space's to 0.3 % at nu = 0.3 (1.3 %
+    at nu = 0) for a/R_s = 0.05: the finite size acts mainly as the
+    rigid shift ``dC F``.
     """
     e_s, nu, a = float(youngs_modulus), float(poisson), float(contact_radius)
     lam = e_s * nu / ((1 + nu) * (1 - 2 * nu))
