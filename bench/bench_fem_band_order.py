@@ -1,0 +1,118 @@
+"""Observed order of the FEM force under refinement of the edge band (prints, not a test).
+
+The elastic (relaxed-modulus) equilibrium at a fixed h0 in contact is
+solved on meshes that differ only in ``band_element_size``: the band
+centre (at the contact edge), its half-width, the pole mesh and the
+static approach path (fixed h0 steps) are the same at every level. An
+elastic equilibrium does not depend on the path that led to it (on one
+branch), so there is no step error to cancel: the differences between
+levels are the band's discretization error. Prints per level the DOFs,
+the force F, the contact radius and the interaction energy, the
+differences between levels, the observed orders ``log2(dF_k / dF_k+1)``
+and the Richardson estimates.
+
+``python bench/bench_fem_band_order.py`` (soft case 3, E_inf = 1e8 Pa,
+R_s = 1 um, h0 = -2 nm; a few minutes CPU in all).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from fem.adapt import EdgeBand
+from fem.model import build_model
+from fem.settings import resolve
+from fem.stepping import StepSystem
+from vecontact.case import default_case
+from vecontact.errors import NewtonFailure
+from vecontact.observables import contact_radius
+
+SOFT = {"material.E_inf": 1e8, "material.E_0": 1e9}
+#: the whole-surface block takes trust-region steps at the jump into contact
+METHOD = {"fem.method": "condensed", "fem.max_iterations": 400}
+
+
+def elastic_force(case, band: EdgeBand | None, centre: float, h0_path: np.ndarray):
+    """Relaxed equilibrium along ``h0_path`` (m) on the mesh with ``band`` at ``centre``.
+
+    Returns (force N, contact radius m, interaction energy J, DOFs) at the
+    last h0.
+    """
+    res, fem, z0 = resolve(case), case.fem, case.forces.z0
+    spec = res.spec if band is None else band.spec(res.spec, centre)
+    model = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
+    system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
+                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                        far_tol=fem.far_tol * z0)
+    state = system.zero_state(0.0, float(h0_path[0]))
+    for h0 in h0_path:
+        state = _relaxed_to(system, state, float(h0))
+    s = system.surface(state)
+    gap = state.h0 + model.mirror * (model.surface_sag + s)
+    a = float(contact_radius(model.surface_r, gap, z0)[0])
+    return (model.traction.total_force(s, state.h0), a, model.traction.energy(s, state.h0),
+            int(model.basis.N))
+
+
+def _relaxed_to(system, state, h0: float, depth: int = 0):
+    """Relaxed equilibrium at h0, bisecting the h0 step where Newton fails (a jump)."""
+    try:
+        return system.relaxed(state, h0)[0]
+    except NewtonFailure:
+        if depth >= 8:
+            print(f"failed at h0 = {h0 * 1e9:.4f} nm from {state.h0 * 1e9:.4f} nm")
+            raise
+    mid = _relaxed_to(system, state, 0.5 * (state.h0 + h0), depth + 1)
+    return _relaxed_to(system, mid, h0, depth + 1)
+
+
+def h0_path(h0: float, start: float = 10e-9, step: float = 0.1e-9) -> np.ndarray:
+    n = int(math.ceil((start - h0) / step))
+    return np.linspace(start, h0, n + 1)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--h0", type=float, default=-2e-9, help="m, where F is measured")
+    ap.add_argument("--sizes", default="0.4,0.2,0.1,0.05,0.025", help="band sizes, nm")
+    ap.add_argument("--half-width", type=float, default=16e-9, help="m")
+    ap.add_argument("--soft", action=argparse.BooleanOptionalAction, default=True,
+                    help="E_inf = 1e8 Pa (x_edge 0.15 nm); --no-soft: case 3 (1.5 nm)")
+    ap.add_argument("--radius", type=float, default=1e-6, help="m")
+    args = ap.parse_args()
+    over = {**METHOD, **(SOFT if args.soft else {})}
+    over["geometry.radius"] = args.radius
+    case = default_case().with_overrides(over)
+    path = h0_path(args.h0)
+    t = time.process_time()
+    f_u, a_u, e_u, n_u = elastic_force(case, None, 0.0, path)
+    print(f"uniform pole mesh: {n_u} DOFs, F = {f_u:.9e} N, a = {a_u * 1e9:.4f} nm "
+          f"({time.process_time() - t:.1f} s CPU)")
+    band0 = EdgeBand(1e-9, args.half_width)
+    centre = band0.centre_for(a_u)
+    print(f"band centre {centre * 1e9:.3f} nm, half-width {args.half_width * 1e9:.1f} nm")
+    rows = []
+    for size in (float(x) * 1e-9 for x in args.sizes.split(",")):
+        t = time.process_time()
+        f, a, e, n = elastic_force(case, EdgeBand(size, args.half_width), centre, path)
+        rows.append((size, n, f, a, e, time.process_time() - t))
+        print(f"band {size * 1e9:.4f} nm: {n} DOFs, F = {f:.12e} N, a = {a * 1e9:.5f} nm, "
+              f"W = {e:.9e} J ({rows[-1][-1]:.1f} s CPU)", flush=True)
+    f = np.array([r[2] for r in rows])
+    e = np.array([r[4] for r in rows])
+    for name, v in (("F", f), ("W", e)):
+        d = np.diff(v)
+        print(f"{name}: differences {d}")
+        for k in range(len(d) - 1):
+            p = math.log2(abs(d[k] / d[k + 1]))
+            rich = v[k + 2] + d[k + 1] / (2**p - 1)
+            print(f"  levels {k}-{k + 2}: order {p:.3f}, Richardson {rich:.12e}, "
+                  f"finest error estimate {abs(rich - v[k + 2]) / abs(v[k + 2]):.2e} rel")
+
+
+if __name__ == "__main__":
+    main()
