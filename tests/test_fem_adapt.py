@@ -18,14 +18,27 @@ from fem.adapt import EdgeBand, band_for_case, transfer_surface
 from fem.model import build_model
 from fem.settings import resolve
 from fem.solver import solve
+from fem.stepping import StepSystem, SurfaceState
 from vecontact.case import default_case
-from vecontact.errors import CaseError
-from vecontact.observables import summary
+from vecontact.errors import CaseError, NewtonFailure
+from vecontact.observables import contact_radius, summary
 
 SMALL = {"geometry.radius": 1e-6}
 #: a wide band (half-width 48 nm) keeps the number of mesh changes, and the
 #: run time, small; every change still has the edge inside the band
 WIDE = {"fem.mesh": "edge", "fem.band_width": 48e-9}
+
+#: band refinement study (bench/bench_fem_band_order.py, soft case 3 at R_s = 1 um,
+#: h0 = -2 nm; the edge sits at 112.9 nm): band sizes (m) about 2.6, 1.3, 0.65 and
+#: 0.32 adhesive-zone widths, a band of +-8 nm centred on the lattice point 112 nm
+BAND_LEVELS = (0.4e-9, 0.2e-9, 0.1e-9, 0.05e-9)
+HALF_CENTRE, HALF_WIDTH = 112e-9, 8e-9
+#: measured orders of the interaction energy 2.49 and 2.50 (two successive triples);
+#: +-0.3 covers the scatter seen with other band widths (2.45 / 3.00 at +-16 nm)
+ORDER_LOW, ORDER_HIGH = 2.2, 2.8
+#: the finest level's Richardson error estimate was 1.31e-7 relative; 2x for the
+#: order's scatter
+RICHARDSON_BOUND = 3e-7
 
 
 @pytest.fixture(scope="module")
@@ -148,3 +161,70 @@ def test_edge_mesh_combinations_are_refused_when_the_case_is_loaded_for_the_fem(
         default_case().with_overrides({"fem.mesh": "edge", "fem.band_element_size": 3e-9}).check("fem")
     assert info.value.field == "fem.band_element_size"
     case.check("halfspace")  # the half space ignores [fem]
+
+
+def _relaxed_to(system, state, h0):
+    """Relaxed equilibrium at h0 (m), bisecting the h0 step where Newton fails."""
+    for _ in range(8):
+        try:
+            return system.relaxed(state, h0)[0]
+        except NewtonFailure:
+            state = _relaxed_to(system, state, 0.5 * (state.h0 + h0))
+    return system.relaxed(state, h0)[0]
+
+
+def _elastic_band_level(case, band_size, centre, half_width, path, start=None):
+    """Relaxed (E_inf) equilibrium at path[-1] on the band mesh: (W J, edge m, (system, state)).
+
+    ``start``: a previous level's (system, state) at path[-1]; its surface is
+    transferred as the initial guess and only path[-1] is solved (the elastic
+    equilibrium does not depend on the path; this skips the costly jump in).
+    """
+    res, fem, z0 = resolve(case), case.fem, case.forces.z0
+    spec = EdgeBand(band_size, half_width).spec(res.spec, centre)
+    m = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
+    system = StepSystem(m, res.law, fem.method, tol=fem.newton_tol * z0,
+                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                        far_tol=fem.far_tol * z0)
+    state = system.zero_state(0.0, float(path[0]))
+    if start is None:
+        for h0 in path:
+            state = _relaxed_to(system, state, float(h0))
+    else:
+        source, old = start
+        a = source.model
+        guess = transfer_surface(old.s, a.surface_r, m.surface_r, a.sphere_radius)
+        state = SurfaceState(0.0, old.h0, guess, np.zeros_like(state.w), system._rebuild)
+        state = _relaxed_to(system, state, float(path[-1]))
+    s = system.surface(state)
+    edge = contact_radius(m.surface_r, state.h0 + m.mirror * (m.surface_sag + s), z0)[0]
+    return m.traction.energy(s, state.h0), float(edge), (system, state)
+
+
+def test_band_refinement_order_of_the_elastic_solution():
+    """Halving the band elements: the error falls at the P2 order (issue 12).
+
+    The elastic equilibrium at a fixed h0 in contact does not depend on the
+    static path to it, so the levels differ only by the band's
+    discretization; the band centre, its half-width and the pole mesh are
+    the same at every level. Soft case 3 (x_edge = 0.154 nm at E_inf) so that
+    the band, not the 2 nm pole mesh, resolves the adhesive edge.
+    bench/bench_fem_band_order.py measures the same study on more levels.
+    """
+    case = default_case().with_overrides({
+        "geometry.radius": 1e-6, "material.E_inf": 1e8, "material.E_0": 1e9,
+        # the whole-surface block takes trust-region steps at the jump in (2.80 nm)
+        "fem.method": "condensed", "fem.max_iterations": 400})
+    centre, half = HALF_CENTRE, HALF_WIDTH
+    path = np.linspace(3.2e-9, -2e-9, 14)  # the jump in is at h0 = 2.80 nm
+    levels = [_elastic_band_level(case, BAND_LEVELS[0], centre, half, path)]
+    for h in BAND_LEVELS[1:]:  # each from the previous level's equilibrium
+        levels.append(_elastic_band_level(case, h, centre, half, path, levels[-1][2]))
+    for _, edge, _ in levels:  # the edge (112.9 nm) stays well inside the band
+        assert abs(edge - centre) < 0.5 * half
+    w = np.array([lv[0] for lv in levels])
+    d = np.diff(w)
+    orders = np.log2(d[:-1] / d[1:])
+    assert np.all((ORDER_LOW < orders) & (orders < ORDER_HIGH)), (w, orders)
+    richardson_error = abs(d[-1]) / (2 ** orders[-1] - 1)
+    assert richardson_error < RICHARDSON_BOUND * abs(w[-1]), (w, richardson_error)
