@@ -11,8 +11,14 @@ the force F, the contact radius and the interaction energy, the
 differences between levels, the observed orders ``log2(dF_k / dF_k+1)``
 and the Richardson estimates.
 
+The first level follows the static path (through the jump in); each
+finer level starts from the previous level's equilibrium transferred to
+its mesh and solves at the last h0 only (same equilibrium, to the Newton
+tolerance: checked against full paths to 1e-12 relative).
+
 ``python bench/bench_fem_band_order.py`` (soft case 3, E_inf = 1e8 Pa,
-R_s = 1 um, h0 = -2 nm; a few minutes CPU in all).
+R_s = 1 um, h0 = -2 nm; ``--half-width 8e-9 --sizes 0.4,0.2,0.1,0.05,0.025,0.0125``
+about 1 min CPU).
 """
 
 from __future__ import annotations
@@ -23,10 +29,10 @@ import time
 
 import numpy as np
 
-from fem.adapt import EdgeBand
+from fem.adapt import EdgeBand, transfer_surface
 from fem.model import build_model
 from fem.settings import resolve
-from fem.stepping import StepSystem
+from fem.stepping import StepSystem, SurfaceState
 from vecontact.case import default_case
 from vecontact.errors import NewtonFailure
 from vecontact.observables import contact_radius
@@ -36,11 +42,14 @@ SOFT = {"material.E_inf": 1e8, "material.E_0": 1e9}
 METHOD = {"fem.method": "condensed", "fem.max_iterations": 400}
 
 
-def elastic_force(case, band: EdgeBand | None, centre: float, h0_path: np.ndarray):
+def elastic_force(case, band: EdgeBand | None, centre: float, h0_path: np.ndarray,
+                  start=None):
     """Relaxed equilibrium along ``h0_path`` (m) on the mesh with ``band`` at ``centre``.
 
-    Returns (force N, contact radius m, interaction energy J, DOFs) at the
-    last h0.
+    Returns (force N, contact radius m, interaction energy J, DOFs, (system,
+    state)) at the last h0. ``start``: a previous level's (system, state) at
+    the last h0, transferred as the initial guess of a single solve there
+    (the equilibrium does not depend on the path; this skips the jump in).
     """
     res, fem, z0 = resolve(case), case.fem, case.forces.z0
     spec = res.spec if band is None else band.spec(res.spec, centre)
@@ -49,13 +58,20 @@ def elastic_force(case, band: EdgeBand | None, centre: float, h0_path: np.ndarra
                         max_iterations=fem.max_iterations, local_gap=fem.local_gap,
                         far_tol=fem.far_tol * z0)
     state = system.zero_state(0.0, float(h0_path[0]))
-    for h0 in h0_path:
-        state = _relaxed_to(system, state, float(h0))
+    if start is None:
+        for h0 in h0_path:
+            state = _relaxed_to(system, state, float(h0))
+    else:
+        source, old = start
+        guess = transfer_surface(old.s, source.model.surface_r, model.surface_r,
+                                 source.model.sphere_radius)
+        state = SurfaceState(0.0, old.h0, guess, np.zeros_like(state.w), system._rebuild)
+        state = _relaxed_to(system, state, float(h0_path[-1]))
     s = system.surface(state)
     gap = state.h0 + model.mirror * (model.surface_sag + s)
     a = float(contact_radius(model.surface_r, gap, z0)[0])
     return (model.traction.total_force(s, state.h0), a, model.traction.energy(s, state.h0),
-            int(model.basis.N))
+            int(model.basis.N), (system, state))
 
 
 def _relaxed_to(system, state, h0: float, depth: int = 0):
@@ -89,16 +105,17 @@ def main() -> None:
     case = default_case().with_overrides(over)
     path = h0_path(args.h0)
     t = time.process_time()
-    f_u, a_u, e_u, n_u = elastic_force(case, None, 0.0, path)
+    f_u, a_u, e_u, n_u, _ = elastic_force(case, None, 0.0, path)
     print(f"uniform pole mesh: {n_u} DOFs, F = {f_u:.9e} N, a = {a_u * 1e9:.4f} nm "
           f"({time.process_time() - t:.1f} s CPU)")
     band0 = EdgeBand(1e-9, args.half_width)
     centre = band0.centre_for(a_u)
     print(f"band centre {centre * 1e9:.3f} nm, half-width {args.half_width * 1e9:.1f} nm")
-    rows = []
+    rows, start = [], None
     for size in (float(x) * 1e-9 for x in args.sizes.split(",")):
         t = time.process_time()
-        f, a, e, n = elastic_force(case, EdgeBand(size, args.half_width), centre, path)
+        f, a, e, n, start = elastic_force(case, EdgeBand(size, args.half_width), centre, path,
+                                          start)
         rows.append((size, n, f, a, e, time.process_time() - t))
         print(f"band {size * 1e9:.4f} nm: {n} DOFs, F = {f:.12e} N, a = {a * 1e9:.5f} nm, "
               f"W = {e:.9e} J ({rows[-1][-1]:.1f} s CPU)", flush=True)

@@ -29,16 +29,19 @@ SMALL = {"geometry.radius": 1e-6}
 WIDE = {"fem.mesh": "edge", "fem.band_width": 48e-9}
 
 #: band refinement study (bench/bench_fem_band_order.py, soft case 3 at R_s = 1 um,
-#: h0 = -2 nm; the edge sits at 112.9 nm): band sizes (m) about 2.6, 1.3, 0.65 and
-#: 0.32 adhesive-zone widths, a band of +-8 nm centred on the lattice point 112 nm
-BAND_LEVELS = (0.4e-9, 0.2e-9, 0.1e-9, 0.05e-9)
+#: h0 = -2 nm; the edge sits at 112.9 nm): band sizes (m) about 2.6, 1.3 and 0.65
+#: adhesive-zone widths, a band of +-8 nm centred on the lattice point 112 nm.
+#: Finer levels reach the noise floor of the non-nested meshes (level differences
+#: of W scatter by ~4e-7 relative below 0.1 nm), so three levels above it.
+BAND_LEVELS = (0.4e-9, 0.2e-9, 0.1e-9)
 HALF_CENTRE, HALF_WIDTH = 112e-9, 8e-9
-#: measured orders of the interaction energy 2.49 and 2.50 (two successive triples);
-#: +-0.3 covers the scatter seen with other band widths (2.45 / 3.00 at +-16 nm)
+#: measured order of the interaction energy 2.49 here and 2.45 with a +-16 nm band;
+#: the floor's 4e-7 against the last difference (3.4e-6 relative) moves it by <= 0.2
 ORDER_LOW, ORDER_HIGH = 2.2, 2.8
-#: the finest level's Richardson error estimate was 1.31e-7 relative; 2x for the
-#: order's scatter
-RICHARDSON_BOUND = 3e-7
+#: the finest level's Richardson error estimate was 7.4e-7 relative, its error
+#: against the 0.0125 nm level 1.05e-6 (the difference is the 4e-7 floor): 1.5e-6
+#: bounds both
+RICHARDSON_BOUND = 1.5e-6
 
 
 @pytest.fixture(scope="module")
