@@ -29,61 +29,12 @@ import time
 
 import numpy as np
 
-from fem.adapt import EdgeBand, transfer_surface
-from fem.model import build_model
-from fem.settings import resolve
-from fem.stepping import StepSystem, SurfaceState
+from fem.adapt import EdgeBand, band_equilibrium
 from vecontact.case import default_case
-from vecontact.errors import NewtonFailure
-from vecontact.observables import contact_radius
 
 SOFT = {"material.E_inf": 1e8, "material.E_0": 1e9}
 #: the whole-surface block takes trust-region steps at the jump into contact
 METHOD = {"fem.method": "condensed", "fem.max_iterations": 400}
-
-
-def elastic_force(case, band: EdgeBand | None, centre: float, h0_path: np.ndarray,
-                  start=None):
-    """Relaxed equilibrium along ``h0_path`` (m) on the mesh with ``band`` at ``centre``.
-
-    Returns (force N, contact radius m, interaction energy J, DOFs, (system,
-    state)) at the last h0. ``start``: a previous level's (system, state) at
-    the last h0, transferred as the initial guess of a single solve there
-    (the equilibrium does not depend on the path; this skips the jump in).
-    """
-    res, fem, z0 = resolve(case), case.fem, case.forces.z0
-    spec = res.spec if band is None else band.spec(res.spec, centre)
-    model = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
-    system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
-                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
-                        far_tol=fem.far_tol * z0)
-    state = system.zero_state(0.0, float(h0_path[0]))
-    if start is None:
-        for h0 in h0_path:
-            state = _relaxed_to(system, state, float(h0))
-    else:
-        source, old = start
-        guess = transfer_surface(old.s, source.model.surface_r, model.surface_r,
-                                 source.model.sphere_radius)
-        state = SurfaceState(0.0, old.h0, guess, np.zeros_like(state.w), system._rebuild)
-        state = _relaxed_to(system, state, float(h0_path[-1]))
-    s = system.surface(state)
-    gap = state.h0 + model.mirror * (model.surface_sag + s)
-    a = float(contact_radius(model.surface_r, gap, z0)[0])
-    return (model.traction.total_force(s, state.h0), a, model.traction.energy(s, state.h0),
-            int(model.basis.N), (system, state))
-
-
-def _relaxed_to(system, state, h0: float, depth: int = 0):
-    """Relaxed equilibrium at h0, bisecting the h0 step where Newton fails (a jump)."""
-    try:
-        return system.relaxed(state, h0)[0]
-    except NewtonFailure:
-        if depth >= 8:
-            print(f"failed at h0 = {h0 * 1e9:.4f} nm from {state.h0 * 1e9:.4f} nm")
-            raise
-    mid = _relaxed_to(system, state, 0.5 * (state.h0 + h0), depth + 1)
-    return _relaxed_to(system, mid, h0, depth + 1)
 
 
 def h0_path(h0: float, start: float = 10e-9, step: float = 0.1e-9) -> np.ndarray:
@@ -105,7 +56,8 @@ def main() -> None:
     case = default_case().with_overrides(over)
     path = h0_path(args.h0)
     t = time.process_time()
-    f_u, a_u, e_u, n_u, _ = elastic_force(case, None, 0.0, path)
+    uniform = band_equilibrium(case, None, 0.0, path)
+    f_u, a_u, n_u = uniform.force, uniform.edge, uniform.n_dofs
     print(f"uniform pole mesh: {n_u} DOFs, F = {f_u:.9e} N, a = {a_u * 1e9:.4f} nm "
           f"({time.process_time() - t:.1f} s CPU)")
     band0 = EdgeBand(1e-9, args.half_width)
@@ -114,8 +66,8 @@ def main() -> None:
     rows, start = [], None
     for size in (float(x) * 1e-9 for x in args.sizes.split(",")):
         t = time.process_time()
-        f, a, e, n, start = elastic_force(case, EdgeBand(size, args.half_width), centre, path,
-                                          start)
+        start = band_equilibrium(case, EdgeBand(size, args.half_width), centre, path, start)
+        f, a, e, n = start.force, start.edge, start.energy, start.n_dofs
         rows.append((size, n, f, a, e, time.process_time() - t))
         print(f"band {size * 1e9:.4f} nm: {n} DOFs, F = {f:.12e} N, a = {a * 1e9:.5f} nm, "
               f"W = {e:.9e} J ({rows[-1][-1]:.1f} s CPU)", flush=True)

@@ -61,7 +61,8 @@ from fem.settings import ELEMENTS_PER_EDGE_ZONE, edge_band, edge_zone_width
 from meshes.graded import MeshSpec
 from vecontact.observables import contact_radius
 
-__all__ = ["EdgeBand", "EdgeMesher", "band_for_case", "profile_radii", "transfer_surface"]
+__all__ = ["BandEquilibrium", "EdgeBand", "EdgeMesher", "band_equilibrium", "band_for_case",
+           "profile_radii", "transfer_surface"]
 
 log = logging.getLogger(__name__)
 
@@ -270,3 +271,72 @@ class EdgeMesher:
                 "n_mesh_changes": len(self.changes), "max_dofs": self.max_dofs,
                 "max_surface_dofs": self.max_surface,
                 "mesh_changes": [c.to_dict() for c in self.changes]}
+
+
+@dataclass(frozen=True)
+class BandEquilibrium:
+    """A relaxed (E_inf) equilibrium on one band mesh (see :func:`band_equilibrium`).
+
+    ``force`` N (positive = repulsive), ``edge`` the contact radius (m),
+    ``energy`` the interaction energy (J), ``n_dofs``; ``system`` and
+    ``state`` start the next, finer level.
+    """
+
+    force: float
+    edge: float
+    energy: float
+    n_dofs: int
+    system: object
+    state: object
+
+
+def band_equilibrium(case, band: EdgeBand | None, centre: float, h0_path: np.ndarray,
+                     start: BandEquilibrium | None = None) -> BandEquilibrium:
+    """Relaxed equilibrium at ``h0_path[-1]`` (m) on the mesh with ``band`` at ``centre``.
+
+    The band-refinement study (tests/test_fem_adapt.py,
+    bench/bench_fem_band_order.py): without ``start`` the static path
+    ``h0_path`` is followed (a step where Newton fails is bisected: the jump
+    in); with ``start`` (a coarser level's result) its surface is
+    transferred as the guess and only the last h0 is solved: an elastic
+    equilibrium does not depend on the path to it, so the levels differ by
+    the band's discretization alone. ``band`` None: the case's uniform mesh.
+    """
+    from fem.model import build_model
+    from fem.settings import resolve
+    from fem.stepping import StepSystem, SurfaceState
+
+    res, fem, z0 = resolve(case), case.fem, case.forces.z0
+    spec = res.spec if band is None else band.spec(res.spec, centre)
+    model = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
+    system = StepSystem(model, res.law, fem.method, tol=fem.newton_tol * z0,
+                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
+                        far_tol=fem.far_tol * z0)
+    state = system.zero_state(0.0, float(h0_path[0]))
+    if start is None:
+        for h0 in h0_path:
+            state = _relaxed_to(system, state, float(h0))
+    else:
+        old = start.system.model
+        guess = transfer_surface(start.state.s, old.surface_r, model.surface_r, old.sphere_radius)
+        state = SurfaceState(0.0, start.state.h0, guess, np.zeros_like(state.w), system._rebuild)
+        state = _relaxed_to(system, state, float(h0_path[-1]))
+    s = system.surface(state)
+    gap = state.h0 + model.mirror * (model.surface_sag + s)
+    return BandEquilibrium(float(model.traction.total_force(s, state.h0)),
+                           float(contact_radius(model.surface_r, gap, z0)[0]),
+                           float(model.traction.energy(s, state.h0)), int(model.basis.N),
+                           system, state)
+
+
+def _relaxed_to(system, state, h0: float, depth: int = 0):
+    """Relaxed equilibrium at h0 (m), bisecting the h0 step where Newton fails (a jump)."""
+    from vecontact.errors import NewtonFailure
+
+    try:
+        return system.relaxed(state, h0)[0]
+    except NewtonFailure:
+        if depth >= 8:
+            raise
+    mid = _relaxed_to(system, state, 0.5 * (state.h0 + h0), depth + 1)
+    return _relaxed_to(system, mid, h0, depth + 1)

@@ -14,14 +14,13 @@ import math
 import numpy as np
 import pytest
 
-from fem.adapt import EdgeBand, band_for_case, transfer_surface
+from fem.adapt import EdgeBand, band_equilibrium, band_for_case, transfer_surface
 from fem.model import build_model
 from fem.settings import resolve
 from fem.solver import solve
-from fem.stepping import StepSystem, SurfaceState
 from vecontact.case import default_case
-from vecontact.errors import CaseError, NewtonFailure
-from vecontact.observables import contact_radius, summary
+from vecontact.errors import CaseError
+from vecontact.observables import summary
 
 SMALL = {"geometry.radius": 1e-6}
 #: a wide band (half-width 48 nm) keeps the number of mesh changes, and the
@@ -166,44 +165,6 @@ def test_edge_mesh_combinations_are_refused_when_the_case_is_loaded_for_the_fem(
     case.check("halfspace")  # the half space ignores [fem]
 
 
-def _relaxed_to(system, state, h0):
-    """Relaxed equilibrium at h0 (m), bisecting the h0 step where Newton fails."""
-    for _ in range(8):
-        try:
-            return system.relaxed(state, h0)[0]
-        except NewtonFailure:
-            state = _relaxed_to(system, state, 0.5 * (state.h0 + h0))
-    return system.relaxed(state, h0)[0]
-
-
-def _elastic_band_level(case, band_size, centre, half_width, path, start=None):
-    """Relaxed (E_inf) equilibrium at path[-1] on the band mesh: (W J, edge m, (system, state)).
-
-    ``start``: a previous level's (system, state) at path[-1]; its surface is
-    transferred as the initial guess and only path[-1] is solved (the elastic
-    equilibrium does not depend on the path; this skips the costly jump in).
-    """
-    res, fem, z0 = resolve(case), case.fem, case.forces.z0
-    spec = EdgeBand(band_size, half_width).spec(res.spec, centre)
-    m = build_model(spec, case.forces, mirror=res.mirror, intorder=fem.surface_order)
-    system = StepSystem(m, res.law, fem.method, tol=fem.newton_tol * z0,
-                        max_iterations=fem.max_iterations, local_gap=fem.local_gap,
-                        far_tol=fem.far_tol * z0)
-    state = system.zero_state(0.0, float(path[0]))
-    if start is None:
-        for h0 in path:
-            state = _relaxed_to(system, state, float(h0))
-    else:
-        source, old = start
-        a = source.model
-        guess = transfer_surface(old.s, a.surface_r, m.surface_r, a.sphere_radius)
-        state = SurfaceState(0.0, old.h0, guess, np.zeros_like(state.w), system._rebuild)
-        state = _relaxed_to(system, state, float(path[-1]))
-    s = system.surface(state)
-    edge = contact_radius(m.surface_r, state.h0 + m.mirror * (m.surface_sag + s), z0)[0]
-    return m.traction.energy(s, state.h0), float(edge), (system, state)
-
-
 def test_band_refinement_order_of_the_elastic_solution():
     """Halving the band elements: the error falls at the P2 order (issue 12).
 
@@ -220,12 +181,12 @@ def test_band_refinement_order_of_the_elastic_solution():
         "fem.method": "condensed", "fem.max_iterations": 400})
     centre, half = HALF_CENTRE, HALF_WIDTH
     path = np.linspace(3.2e-9, -2e-9, 14)  # the jump in is at h0 = 2.80 nm
-    levels = [_elastic_band_level(case, BAND_LEVELS[0], centre, half, path)]
+    levels = [band_equilibrium(case, EdgeBand(BAND_LEVELS[0], half), centre, path)]
     for h in BAND_LEVELS[1:]:  # each from the previous level's equilibrium
-        levels.append(_elastic_band_level(case, h, centre, half, path, levels[-1][2]))
-    for _, edge, _ in levels:  # the edge (112.9 nm) stays well inside the band
-        assert abs(edge - centre) < 0.5 * half
-    w = np.array([lv[0] for lv in levels])
+        levels.append(band_equilibrium(case, EdgeBand(h, half), centre, path, levels[-1]))
+    for level in levels:  # the edge (112.9 nm) stays well inside the band
+        assert abs(level.edge - centre) < 0.5 * half
+    w = np.array([level.energy for level in levels])
     d = np.diff(w)
     orders = np.log2(d[:-1] / d[1:])
     assert np.all((ORDER_LOW < orders) & (orders < ORDER_HIGH)), (w, orders)
