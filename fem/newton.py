@@ -345,11 +345,8 @@ def hessian_solve(traction, h0, s, factor: HessianFactor, b, *, atol: float,
     return factor.solve(b) if sol is None else sol[0]
 
 
-def _newton_cg(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_factor):
-    """Newton directions by CG with kept factors (module docstring); see newton_condensed."""
-    s = s0.copy()
-    z0 = traction.forces.z0
-    radius = z0  # initial trust radius (m); adapted below
+def _objective(schur, s_b, traction, h0):
+    """The condensed problem's energy (J) and its gap check, as functions of the surface."""
 
     def energy(x):
         d = x - s_b
@@ -357,6 +354,16 @@ def _newton_cg(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_facto
 
     def gap_ok(x):
         return bool(np.all(traction.gap(x, h0) > 0.0))
+
+    return energy, gap_ok
+
+
+def _newton_cg(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_factor):
+    """Newton directions by CG with kept factors (module docstring); see newton_condensed."""
+    s = s0.copy()
+    z0 = traction.forces.z0
+    radius = z0  # initial trust radius (m); adapted below
+    energy, gap_ok = _objective(schur, s_b, traction, h0)
 
     def info(it, g, n_trust):
         return NewtonInfo(it, n_trust, float(np.max(np.abs(g))), active=len(s),
@@ -438,13 +445,7 @@ def _newton_chord(schur, s_b, traction, h0, s0, *, tol, max_iterations, start_fa
     s = s0.copy()
     z0 = traction.forces.z0
     radius = z0  # initial trust radius (m); adapted below
-
-    def energy(x):
-        d = x - s_b
-        return 0.5 * d @ (schur @ d) + traction.energy(x, h0)
-
-    def gap_ok(x):
-        return bool(np.all(traction.gap(x, h0) > 0.0))
+    energy, gap_ok = _objective(schur, s_b, traction, h0)
 
     n_trust, previous, n_factor, n_solve = 0, None, 0, 0
     chord, last = start_factor, math.inf  # factor kept while Newton contracts fast
