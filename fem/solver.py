@@ -177,7 +177,8 @@ def _solve(case, *, progress, on_step, extra_h0) -> Result:
         while not ladder.done:
             t_new = ladder.next_time()
             h0_new = float(drive.h0(t_new))
-            new, info, change = _try_step(system, rec, state, t_new, h0_new, drive.is_static)
+            new, info, change = _try_step(system, rec, state, t_new, h0_new, drive.is_static,
+                                          ladder.iteration_budget(fem.max_iterations))
             if new is None or not ladder.acceptable(change, info.shifted):
                 if not ladder.reject():
                     raise SolverError("fem: Newton did not converge even for the smallest step",
@@ -217,17 +218,19 @@ def _relaxed_start(system, t: float, h0: float):
                           h0=h0) from None
 
 
-def _try_step(system, rec, state, t_new: float, h0_new: float, static: bool):
+def _try_step(system, rec, state, t_new: float, h0_new: float, static: bool,
+              max_iterations: int | None = None):
     """One step to ``(t_new, h0_new)``: ``(state, info, change)``.
 
+    ``max_iterations`` overrides the Newton limit of the step.
     ``change`` is the largest change of a surface gap relative to itself
     (gaps below z0 count as z0). ``(None, None, inf)`` when Newton fails.
     """
     try:
         if static:
-            new, info = system.relaxed(state, h0_new, t=t_new)
+            new, info = system.relaxed(state, h0_new, t=t_new, max_iterations=max_iterations)
         else:
-            new, info = system.advance(state, t_new, h0_new)
+            new, info = system.advance(state, t_new, h0_new, max_iterations=max_iterations)
     except NewtonFailure as exc:
         log.debug("step to t=%g rejected: %s", t_new, exc)
         return None, None, math.inf

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["JUMP_LEVEL", "MAX_LEVEL", "StepLadder", "base_steps"]
+__all__ = ["JUMP_ITERATIONS", "JUMP_LEVEL", "MAX_LEVEL", "StepLadder", "base_steps"]
 
 #: finest rung: a step this small is taken whatever it changes
 MAX_LEVEL = 40
@@ -23,6 +23,12 @@ MAX_LEVEL = 40
 #: Locating the jump to 2^-12 of a base step (0.03 pm of h0 at the default
 #: step) instead of 2^-20 changed a loop area by 1e-6 relative.
 JUMP_LEVEL = 12
+#: from JUMP_LEVEL on, Newton may take this many times ``fem.max_iterations``:
+#: a soft body jumps in by zipping its contact edge over hundreds of surface
+#: nodes, one trust-region iteration per few nodes (E = 1e8 at R_s = 10 um:
+#: 0 -> 410 nm in 514 iterations, 397 on an indefinite Hessian), and no
+#: smaller step shortens that path (the fold is crossed at any step size)
+JUMP_ITERATIONS = 50
 
 
 def base_steps(drive, ta: float, tb: float, max_drive_step: float, tau_min: float) -> int:
@@ -78,6 +84,10 @@ class StepLadder:
         if self.pos + 1 == self._total:
             return self.tb
         return self.ta + (self.pos + 1) * self.dt0 / 2**self.level
+
+    def iteration_budget(self, max_iterations: int) -> int:
+        """Newton iteration limit of the next step: larger on the jump rungs."""
+        return max_iterations * (JUMP_ITERATIONS if self.level >= JUMP_LEVEL else 1)
 
     def acceptable(self, change: float, shifted: int) -> bool:
         """Whether a converged step with this gap ``change`` is taken.

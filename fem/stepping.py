@@ -185,45 +185,55 @@ class StepSystem:
         return State(t, h0, np.zeros(m.basis.N), np.zeros((4, nel, nqp)),
                      np.zeros((n_terms, 4, nel, nqp)))
 
-    def relaxed(self, state: State | SurfaceState, h0: float,
-                t: float | None = None) -> tuple[State | SurfaceState, NewtonInfo]:
-        """Equilibrium with the relaxed modulus (no history) at ``h0``."""
+    def relaxed(self, state: State | SurfaceState, h0: float, t: float | None = None, *,
+                max_iterations: int | None = None) -> tuple[State | SurfaceState, NewtonInfo]:
+        """Equilibrium with the relaxed modulus (no history) at ``h0``.
+
+        ``max_iterations`` overrides the Newton limit for this step.
+        """
         t = state.t if t is None else t
+        budget = max_iterations or self.max_iterations
         long_term = self.law.prony.long_term
         if self.surface_only:
-            s, info = self._solve_surface(long_term, np.zeros(len(state.s)), h0, state.s)
+            s, info = self._solve_surface(long_term, np.zeros(len(state.s)), h0, state.s, budget)
             return SurfaceState(t, h0, s, np.zeros_like(state.w), self._rebuild), info
-        u, info = self._solve(long_term, np.zeros(self.model.basis.N), h0, state.u)
+        u, info = self._solve(long_term, np.zeros(self.model.basis.N), h0, state.u, budget)
         return State(t, h0, u, self.model.strain.strain(u), np.zeros_like(state.hist)), info
 
-    def advance(self, state: State | SurfaceState, t: float,
-                h0: float) -> tuple[State | SurfaceState, NewtonInfo]:
-        """Viscoelastic step from ``state`` to time t (s) and h0 (m)."""
+    def advance(self, state: State | SurfaceState, t: float, h0: float, *,
+                max_iterations: int | None = None) -> tuple[State | SurfaceState, NewtonInfo]:
+        """Viscoelastic step from ``state`` to time t (s) and h0 (m).
+
+        ``max_iterations`` overrides the Newton limit for this step.
+        """
         dt = t - state.t
+        budget = max_iterations or self.max_iterations
         if self.surface_only:
             prony = self.law.prony
             decay, g = prony.step_factors(dt)
             modulus = prony.algorithmic(dt)
             carried = np.tensordot(decay, state.w, axes=1) - np.sum(prony.moduli * g) * state.s
-            s, info = self._solve_surface(modulus, -carried / modulus, h0, state.s)
+            s, info = self._solve_surface(modulus, -carried / modulus, h0, state.s, budget)
             w = decay[:, None] * state.w + (prony.moduli * g)[:, None] * (s - state.s)
             return SurfaceState(t, h0, s, w, self._rebuild), info
         modulus, b = step_load(self.law, self.model.strain, state, dt)
-        u, info = self._solve(modulus, b, h0, state.u)
+        u, info = self._solve(modulus, b, h0, state.u, budget)
         eps, hist = step_update(self.law, self.model.strain, state, dt, u)
         return State(t, h0, u, eps, hist), info
 
-    def _solve_surface(self, modulus: float, s_b: np.ndarray, h0: float, s_guess: np.ndarray):
+    def _solve_surface(self, modulus: float, s_b: np.ndarray, h0: float, s_guess: np.ndarray,
+                       max_iterations: int | None = None):
         """The condensed step problem ``Y S_1 (s - s_b) = f(s)``: (s, NewtonInfo)."""
         m = self.model
+        budget = max_iterations or self.max_iterations
         factor, scale = self._factor(modulus)
         if self.method == "local":
             return factor.local.solve(scale, s_b, h0, s_guess, tol=self.tol,
-                                      far_tol=self.far_tol, max_iterations=self.max_iterations)
+                                      far_tol=self.far_tol, max_iterations=budget)
         # the previous step's Hessian factor of this step size starts the next one
         # (as in the contact-local block)
         s, info = newton_condensed(scale * factor.schur, s_b, m.traction, h0, s_guess,
-                                   tol=self.tol, max_iterations=self.max_iterations,
+                                   tol=self.tol, max_iterations=budget,
                                    start_factor=factor.kept.get(scale))
         factor.kept.pop(scale, None)
         factor.kept[scale] = info.factor
@@ -248,15 +258,17 @@ class StepSystem:
             if len(w) else np.zeros((0, 4, *m.strain.shape))
         return u, m.strain.strain(u), hist
 
-    def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray):
+    def _solve(self, modulus: float, b: np.ndarray, h0: float, u_guess: np.ndarray,
+               max_iterations: int | None = None):
         m = self.model
+        budget = max_iterations or self.max_iterations
         if self.method == "full":
             A = self.stiffness(modulus)
             return newton_full(A, b, m.free, m.surface, m.traction, h0, u_guess,
-                               tol=self.tol, max_iterations=self.max_iterations)
+                               tol=self.tol, max_iterations=budget)
         factor, scale = self._factor(modulus)
         u_b = factor.solve(b) / scale
-        s, info = self._solve_surface(modulus, u_b[m.surface], h0, u_guess[m.surface])
+        s, info = self._solve_surface(modulus, u_b[m.surface], h0, u_guess[m.surface], budget)
         f, _ = m.traction.force_vector(s, h0)
         load = np.zeros(m.basis.N)
         load[m.surface] = f
