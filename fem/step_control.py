@@ -25,8 +25,9 @@ MAX_LEVEL = 40
 JUMP_LEVEL = 12
 #: from JUMP_LEVEL on, Newton may take this many times ``fem.max_iterations``:
 #: a soft body jumps in by zipping its contact edge over hundreds of surface
-#: nodes, one trust-region iteration per few nodes (E = 1e8 at R_s = 10 um:
-#: 0 -> 410 nm in 514 iterations, 397 on an indefinite Hessian), and no
+#: nodes, about one node per trust-region iteration (E = 1e8 at R_s = 10 um,
+#: 2 nm P2 elements: 0 -> 410 nm, ~400 nodes, in 514 iterations, 397 of them
+#: on an indefinite Hessian; the default limit is 60), and no
 #: smaller step shortens that path (the fold is crossed at any step size)
 JUMP_ITERATIONS = 50
 
