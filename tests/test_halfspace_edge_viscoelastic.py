@@ -32,9 +32,9 @@ def test_pull_off_converges_with_the_step_tolerance():
     """Pull-off at step_tol = 4, 1, 0.25 pm: second order in the step.
 
     The error estimate is ~ dt^2 (the co-moving frame's extrapolation
-    error), so each level halves the steps. Measured: 347.0696, 346.6254,
-    346.4988 nN (297, 552, 1071 steps); differences 0.444 and 0.127 nN,
-    observed order 0.91 in step_tol (1.8 in dt, the integrator's 2);
+    error), so each level halves the steps. Measured: 347.0905, 346.6254,
+    346.4988 nN (289, 552, 1071 steps); differences 0.465 and 0.127 nN,
+    observed order 0.94 in step_tol (1.9 in dt, the integrator's 2);
     fixed steps of 0.004 nm (3000 steps) give 346.470 nN. At the coarser
     16 pm the ratio is 1.4 (pre-asymptotic: edge misses and the jump in
     are located to a step), so the test starts at the default. Bounds:
