@@ -319,11 +319,11 @@ class MovingGrid:
         self._key: tuple | None = None  # (spec, rung) of the current reference
         #: (spec, rung) -> (rho, reference model), LRU order
         self._refs: dict[tuple, tuple] = {}
-        self.model = self._at(NECK_START, rebuild=True, spec=self.search_spec)
+        self.model = self._at(NECK_START, self.search_spec)
 
-    def _at(self, scale: float, rebuild: bool, spec: EdgeGridSpec) -> Model:
+    def _at(self, scale: float, spec: EdgeGridSpec) -> Model:
         key = (id(spec), _rung(scale))
-        if rebuild or key != self._key:
+        if key != self._key:  # another rung or spec: its reference operators
             if key not in self._refs:
                 ref_scale = NECK_START * REBUILD**key[1]
                 rho = reference_nodes(spec, ref_scale)
@@ -355,7 +355,7 @@ class MovingGrid:
         """The grid with its band centre (node ``edge_index``) at radius ``a``."""
         ref_scale = NECK_START * REBUILD ** _rung(a)
         spec = self.spec if ref_scale >= self.spec_from else self.search_spec
-        self.model = self._at(a, rebuild=False, spec=spec)
+        self.model = self._at(a, spec)
         return self.model
 
     def model_for(self, ev) -> Model:
@@ -373,7 +373,7 @@ class MovingGrid:
             tol = max(tol, PRE_DRIFT * lam)
         if abs(target - lam) <= tol and self._key[0] == id(self.search_spec):
             return self.model
-        self.model = self._at(target, rebuild=False, spec=self.search_spec)
+        self.model = self._at(target, self.search_spec)
         self.n_remeshes += 1
         return self.model
 

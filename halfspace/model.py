@@ -409,17 +409,15 @@ def edge_grid_spec(case: Case):
                                case.work_of_adhesion, case.material.E_inf)
     _, r_max_auto = _default_extent(case)
     extent = num.r_max if num.r_max is not None else max(r_max_auto, 3 * a_max)
-    growth = max(num.growth, 1.02)
+    spec = EdgeGridSpec(fine=fine / ell, growth=max(num.growth, 1.02), extent=extent / ell,
+                        pre_scale=PRE_SCALE)
     if not case.drive.is_static:
-        return EdgeGridSpec(fine=fine / ell, growth=growth, extent=extent / ell,
-                            pre_scale=PRE_SCALE)
+        return spec
     x_edge = edge_zone_width(case.material.E_inf, z0, case.work_of_adhesion) / ell
-    return EdgeGridSpec(fine=fine / ell, growth=growth, extent=extent / ell, pre_scale=PRE_SCALE,
-                        inner_width=STATIC_INNER_WIDTH * x_edge,
-                        outer_width=STATIC_OUTER_WIDTH * x_edge,
-                        inner_slope=STATIC_INNER_SLOPE * (growth - 1),
-                        outer_slope=STATIC_OUTER_SLOPE * (growth - 1),
-                        crack_zone=STATIC_CRACK_ZONE)
+    g = spec.growth - 1
+    return replace(spec, inner_width=STATIC_INNER_WIDTH * x_edge,
+                   outer_width=STATIC_OUTER_WIDTH * x_edge, inner_slope=STATIC_INNER_SLOPE * g,
+                   outer_slope=STATIC_OUTER_SLOPE * g, crack_zone=STATIC_CRACK_ZONE)
 
 
 #: Static curves resolve the crack-tip field of a JKR-like edge more finely than
