@@ -52,7 +52,7 @@ import scipy.linalg as sla
 from fem.newton import NewtonInfo, hessian_solve, newton_condensed
 from vecontact.errors import NewtonFailure
 
-__all__ = ["ContactLocal"]
+__all__ = ["ContactLocal", "keep_factor"]
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +72,16 @@ PAD = 0.1
 MIN_PAD = 16
 #: ... and shrink it only when it asks for less than this share
 SHRINK = 0.7
+
+
+def keep_factor(kept: dict, scale: float, factor) -> None:
+    """Keep ``factor`` as the newest Hessian factor of the stiffness scale (step
+    size) ``scale``, the start of the next step of that size; a few step sizes
+    recur, so at most ``KEEP_FACTORS`` are kept and the oldest is forgotten."""
+    kept.pop(scale, None)
+    kept[scale] = factor
+    if len(kept) > KEEP_FACTORS:
+        kept.pop(next(iter(kept)))
 
 
 class ContactLocal:
@@ -196,10 +206,7 @@ class ContactLocal:
         s_a, info = newton_condensed(K, s_star[:n_a], trac_a, h0, s0[:n_a], tol=tol,
                                      max_iterations=max_iterations,
                                      start_factor=self._last_factor.get(scale))
-        self._last_factor.pop(scale, None)
-        self._last_factor[scale] = info.factor
-        if len(self._last_factor) > KEEP_FACTORS:  # a few step sizes recur; forget the oldest
-            self._last_factor.pop(next(iter(self._last_factor)))
+        keep_factor(self._last_factor, scale, info.factor)
         s, f_a = whole(s_a)
         passes, previous, q = 0, math.inf, 0.0
         while True:

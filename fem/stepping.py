@@ -31,7 +31,7 @@ import numpy as np
 
 from fem.forms import stress
 from fem.linear import SurfaceFactor, surface_ordering
-from fem.local import KEEP_FACTORS, ContactLocal
+from fem.local import ContactLocal, keep_factor
 from fem.material import SphereLaw
 from fem.model import Model
 from fem.newton import NewtonInfo, newton_condensed, newton_full
@@ -222,10 +222,10 @@ class StepSystem:
         return State(t, h0, u, eps, hist), info
 
     def _solve_surface(self, modulus: float, s_b: np.ndarray, h0: float, s_guess: np.ndarray,
-                       max_iterations: int | None = None):
-        """The condensed step problem ``Y S_1 (s - s_b) = f(s)``: (s, NewtonInfo)."""
+                       budget: int):
+        """The condensed step problem ``Y S_1 (s - s_b) = f(s)``: (s, NewtonInfo);
+        ``budget``: the Newton iteration limit."""
         m = self.model
-        budget = max_iterations or self.max_iterations
         factor, scale = self._factor(modulus)
         if self.method == "local":
             return factor.local.solve(scale, s_b, h0, s_guess, tol=self.tol,
@@ -235,10 +235,7 @@ class StepSystem:
         s, info = newton_condensed(scale * factor.schur, s_b, m.traction, h0, s_guess,
                                    tol=self.tol, max_iterations=budget,
                                    start_factor=factor.kept.get(scale))
-        factor.kept.pop(scale, None)
-        factor.kept[scale] = info.factor
-        if len(factor.kept) > KEEP_FACTORS:  # a few step sizes recur; forget the oldest
-            factor.kept.pop(next(iter(factor.kept)))
+        keep_factor(factor.kept, scale, info.factor)
         return s, info
 
     def _rebuild(self, s: np.ndarray, w: np.ndarray):
