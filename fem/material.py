@@ -44,6 +44,7 @@ from vecontact.case import Material
 __all__ = [
     "Prony",
     "SphereLaw",
+    "lame_pair",
     "prony_from_creep",
     "sphere_law",
     "sphere_modulus_factor",
@@ -136,14 +137,20 @@ class SphereLaw:
         return self.lam_e == 0.0 and self.mu_e == 0.0
 
 
+def lame_pair(youngs_modulus: float, poisson: float) -> tuple[float, float]:
+    """Lame parameters ``(lambda, mu)`` (Pa) of an isotropic solid."""
+    nu = poisson
+    return (youngs_modulus * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            youngs_modulus / (2.0 * (1.0 + nu)))
+
+
 def sphere_law(material: Material, poisson: float, counterface: str, relaxation: str) -> SphereLaw:
     """The 3-D law of the sphere for a case (module docstring)."""
     prony = prony_from_creep(material)
     kappa = sphere_modulus_factor(poisson, counterface)
     nu = poisson
-    mu_unit = kappa / (2.0 * (1.0 + nu))
+    lam_unit, mu_unit = lame_pair(kappa, nu)
     if relaxation == "proportional":
-        lam_unit = kappa * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
         return SphereLaw(prony, 0.0, 0.0, lam_unit, mu_unit)
     if relaxation == "shear":
         bulk = kappa * material.E_0 / (3.0 * (1.0 - 2.0 * nu))

@@ -24,6 +24,7 @@ from scipy.sparse.linalg import splu
 from skfem import Basis, ElementTriP2, ElementVector
 
 from fem.forms import StrainOperator, unit_stiffness
+from fem.material import lame_pair
 from fem.traction import SurfaceTraction, sphere_sag
 from forces import VanDerWaals
 from meshes.graded import MeshSpec, build_sphere_mesh
@@ -109,8 +110,7 @@ def pole_compliance(model: Model, youngs_modulus: float, poisson: float,
     rigid shift ``dC F``.
     """
     e_s, nu, a = float(youngs_modulus), float(poisson), float(contact_radius)
-    lam = e_s * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = e_s / (2 * (1 + nu))
+    lam, mu = lame_pair(e_s, nu)
     tr = model.traction
     pressure = np.sqrt(np.clip(1.0 - (tr.r / a) ** 2, 0.0, None))  # p0 = 1 Pa
     f = np.zeros(model.basis.N)
