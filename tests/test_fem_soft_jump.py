@@ -10,12 +10,10 @@ a property of the energy balance at the contact edge, not of the modulus.
 
 from __future__ import annotations
 
-import math
-
 from fem.solver import solve
+from forces import jkr_pull_off
 from vecontact.case import load_case
 
-HAMAKER, Z0, RADIUS = 1e-19, 0.5e-9, 10e-6
 #: pull-off / JKR of the half-space static solution at Tabor number 12.7
 #: (the half-space static table, docs/halfspace.md)
 HALFSPACE_RATIO = 1.0043
@@ -34,9 +32,9 @@ def test_soft_elastic_sphere_jumps_in_and_pulls_off_at_jkr():
     # the JKR-like jump: from no contact to hundreds of nm in one step (JKR at
     # delta = 0: a^3 = 2 pi w R^2 / E*, E* = E / 2: a = 464 nm)
     assert res.contact_radius.max() > 300e-9
-    assert ins[0].h_center_before > 4 * Z0 and ins[0].h_center_after < 1.5 * Z0
-    w = HAMAKER / (16 * math.pi * Z0**2)
-    jkr = 1.5 * math.pi * RADIUS * w
+    z0 = case.forces.z0
+    assert ins[0].h_center_before > 4 * z0 and ins[0].h_center_after < 1.5 * z0
+    jkr = jkr_pull_off(case.radius, case.work_of_adhesion)
     pull_off = -float(res.force.min())
     # 3.5 %: the half-space static solution at this Tabor number is HALFSPACE_RATIO;
     # the FEM's 2 nm pole elements are 13x the adhesive zone (0.15 nm at E = 1e8)

@@ -11,11 +11,11 @@ speeds, preloads and a softer material.
 """
 
 import functools
-import math
 
 import pytest
 
 import halfspace
+from forces import jkr_pull_off
 from vecontact.case import default_case
 from vecontact.observables import pull_off_force
 
@@ -94,8 +94,7 @@ def test_soft_contact_retract_gets_through_its_jump_out():
         "material.E_inf": e_inf, "material.E_0": RATIO * e_inf, "material.tau": TAU,
         "drive.points": points, "numerics.grid": "edge"})
     res = halfspace.solve(case)
-    gamma = case.forces.hamaker / (16 * math.pi * case.forces.z0**2)  # J/m^2: work of adhesion / 2
-    jkr = 1.5 * math.pi * case.geometry.radius * gamma
+    jkr = jkr_pull_off(case.radius, case.work_of_adhesion)
     enhancement = pull_off_force(res) / jkr
     assert 1.05 < enhancement < RATIO
     assert res.contact_radius[-1] == 0.0
