@@ -150,7 +150,9 @@ class FitResult:
     warnings: list[str] = field(default_factory=list)
     # nfev, njev (all runs), status, message (of the last), restarts, converged, step_to_go_sigma
     optimizer: dict = field(default_factory=dict)
-    status: str = "converged"  # or "time limit", "interrupted" (the best point so far)
+    # "converged" (the statistical stopping rule met), "not converged" (the optimizer ended
+    # short of it), "time limit" or "interrupted" (stopped: the best point so far)
+    status: str = "converged"
     derived: dict = field(default_factory=dict)  # work of adhesion, Tabor parameter (+- sigma)
 
     def parameters(self) -> dict[str, dict]:
@@ -683,11 +685,15 @@ def _sigmas(problem: _Problem, run: _Run | None, x: np.ndarray) -> tuple[np.ndar
     return np.full(len(x), np.inf), np.full((len(x), len(x)), np.nan)
 
 
+#: the optimization ran to its end (converged or not), as opposed to being stopped
+FINISHED = "finished"
+
+
 def _run_warnings(problem: _Problem, run: _Run | None, to_go: np.ndarray, status: str,
                   converged: bool, settings: FitSettings) -> list[str]:
     """How the optimizer ended, first (a stop or a non-convergence), and rejected runs."""
     out = []
-    if status != "converged":
+    if status != FINISHED:
         out.append(f"the fit was stopped ({status}) before it converged: the values are the "
                    "best point so far, not a minimum")
     elif not converged:
@@ -715,8 +721,9 @@ def _optimizer_record(problem: _Problem, run: _Run | None, to_go: np.ndarray, st
 
 def _assemble(problem: _Problem, run: _Run | None, x: np.ndarray, tried: list[dict],
               notes: list[str], settings: FitSettings, started: float,
-              status: str = "converged") -> FitResult:
-    """The :class:`FitResult` at ``x``."""
+              status: str = FINISHED) -> FitResult:
+    """The :class:`FitResult` at ``x``; ``status``: how the optimization ended (:data:`FINISHED`,
+    or the reason it was stopped)."""
     params, curves, case = problem.free, problem.curves, problem.case
     models = problem.models(x)
     sd_x, corr = _sigmas(problem, run, x)
@@ -726,7 +733,7 @@ def _assemble(problem: _Problem, run: _Run | None, x: np.ndarray, tried: list[di
                                        force_range=float(np.ptp(np.concatenate([c.force for c in curves]))),
                                        h0_range=float(np.ptp(np.concatenate([c.h0 for c in curves]))))
     to_go = run.to_go if run is not None and run.to_go is not None else np.full(len(x), np.inf)
-    converged = status == "converged" and bool(to_go.max() <= settings.converge_sigma)
+    converged = status == FINISHED and bool(to_go.max() <= settings.converge_sigma)
     warnings = _run_warnings(problem, run, to_go, status, converged, settings) + id_warnings + notes
     fitted_case = case_with(case, {params[i].key: value[i] for i in problem.physical})
     material = fitted_case.material
@@ -745,7 +752,8 @@ def _assemble(problem: _Problem, run: _Run | None, x: np.ndarray, tried: list[di
         residual_rms=float(np.sqrt(np.mean(all_diff**2))), n_forward_runs=problem.runner.n_runs,
         wall_time=time.perf_counter() - started, curves=curve_fits, cost=problem.cost(problem.residual(x)),
         starts=[{"start": d["start"], "cost": d["cost"]} for d in tried], warnings=warnings,
-        optimizer=_optimizer_record(problem, run, to_go, status, converged), status=status,
+        optimizer=_optimizer_record(problem, run, to_go, status, converged),
+        status=("converged" if converged else "not converged") if status == FINISHED else status,
         derived=_derived(problem, fitted_case, sd_x, corr),
     )
 
@@ -806,7 +814,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
             starts, notes = _runnable_starts(problem, settings)
             best, tried = _probe(problem, starts, settings, opts)
             run = _converge(problem, best, settings, opts)
-            x, status = run.res.x, "converged"
+            x, status = run.res.x, FINISHED
         except (FitStopped, KeyboardInterrupt) as exc:
             if problem.best is None and isinstance(exc, FitStopped):
                 raise CaseError("--max-time", f"no forward run finished within {settings.max_time:g} s "

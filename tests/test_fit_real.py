@@ -136,7 +136,9 @@ def test_shared_file_fit_exits_0_with_its_warnings(tmp_path, name):
                  "--out", str(out), "--quiet", "--no-plots"])
     assert code == 0
     fit_json = json.loads((out / "fit.json").read_text())
-    assert fit_json["status"] in ("converged", "time limit")
+    assert fit_json["status"] in ("converged", "not converged", "time limit")
+    # the status says what the optimizer says: never "converged" when it did not
+    assert (fit_json["status"] == "converged") == fit_json["optimizer"]["converged"]
     q = fit_json["quality"]["curves"][0]
     assert math.isfinite(q["largest_deviation_N"])
     # what the model does not explain is said: the adhesion of these curves is not a surface
