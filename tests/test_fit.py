@@ -18,6 +18,7 @@ check is not decided by the luck of a seed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -136,8 +137,10 @@ def test_two_creep_terms_round_trip():
     terms = [{"E": 3e9, "tau": 2e-4}, {"E": 2e9, "tau": 3e-3}]
     truth_case = default_case().with_overrides({**SMALL, "material.terms": terms})
     curves = _curves(truth_case, (0.2e-6, 1e-6, 5e-6))
-    start = truth_case.with_overrides({"material.terms": [{"E": 6e9, "tau": 6e-4},
-                                                          {"E": 1e9, "tau": 1e-3}]})
+    # start 1.4-1.5x off (starting far away is the SLS round trip's question: 2-3x there);
+    # from 2-3x off this fit took 204 forward runs instead of 135 to the same minimum
+    start = truth_case.with_overrides({"material.terms": [{"E": 4.5e9, "tau": 3e-4},
+                                                          {"E": 1.4e9, "tau": 2e-3}]})
     free = {k: None for k in ("material.terms[0].E", "material.terms[0].tau",
                               "material.terms[1].E", "material.terms[1].tau")}
     result = fit_curves(start, curves, free, settings=SETTINGS)
@@ -154,9 +157,12 @@ def test_single_slow_curve_does_not_identify_tau():
     # (At 10 nm/s, speed x tau = 0.01 nm, the fit still found tau to 9 %: the contact edge
     # runs much faster than the drive near the jumps, and the pull-off keeps some rate
     # dependence; at 1 nm/s tau was at 35 % and E_0 at 73 %.)
+    # The offsets are known here (a curve without them, held fixed): they are identified by
+    # any curve and only add forward runs to a fit whose question is tau's identifiability.
     truth_case = default_case().with_overrides(SMALL)
-    curves = _curves(truth_case, (1e-10,))
-    result = fit_curves(truth_case.with_overrides({"material.tau": 3e-4}), curves, settings=SETTINGS)
+    curves = [synthetic_curve(truth_case, 1e-10, n_points=200, noise=0.01, seed=0)]
+    settings = dataclasses.replace(SETTINGS, fix=("data.h0_offset", "data.force_offset"))
+    result = fit_curves(truth_case.with_overrides({"material.tau": 3e-4}), curves, settings=settings)
     params = result.parameters()
     for key in ("material.tau", "material.E_0"):
         p = params[key]
