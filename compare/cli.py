@@ -30,7 +30,7 @@ from vecontact.errors import SolverError
 
 __all__ = ["register"]
 
-STUDY_NAMES = ("finite_size", "poisson_holder", "relaxation", "convergence")
+STUDY_NAMES = ("finite_size", "poisson_holder", "relaxation", "convergence", "thickness")
 
 
 def _compare(args: argparse.Namespace) -> int:

@@ -23,6 +23,7 @@ from compare.studies import STUDIES, write_study
 from compare.studies.common import Study
 from compare.studies.convergence import HALFSPACE_LEVELS, REDUCED_LEVELS
 from compare.studies.finite_size import REDUCED_SPHERE_RADII
+from compare.studies.thickness import REDUCED_CHIS, REDUCED_FEM_CHIS
 from compare.studies.variants import REDUCED_POISSON
 from compare.verdicts import Verdict, case_verdicts, study_verdicts
 from vecontact.case import Case
@@ -46,6 +47,7 @@ REDUCED_SETTINGS = {
     "poisson_holder": {"poissons": REDUCED_POISSON, "holders": ("equator",)},
     "relaxation": {"poissons": (0.3,)},
     "convergence": {"levels": REDUCED_LEVELS},
+    "thickness": {"chis": REDUCED_CHIS, "fem_chis": REDUCED_FEM_CHIS},
 }
 
 

@@ -27,7 +27,8 @@ which accounts for a cone's rounded tip and a punch's rounded rim.
 A layer of thickness t on a rigid base (Dimitriadis et al. 2002):
 :func:`dimitriadis_factor` is the correction of the Hertz force for
 ``chi = sqrt(R delta) / t``, bonded or frictionless, for a general
-Poisson ratio.
+Poisson ratio; :func:`garcia_factor` the bonded incompressible one of
+Garcia and Garcia 2018.
 
 References
 ----------
@@ -39,6 +40,10 @@ E. K. Dimitriadis, F. Horkay, J. Maresca, B. Kachar, R. S. Chadwick,
 "Determination of elastic moduli of thin layers of soft material using
 the atomic force microscope", Biophys. J. 82, 2798 (2002),
 doi:10.1016/S0006-3495(02)75620-8.
+
+P. D. Garcia and R. Garcia, "Determination of the elastic moduli of a
+single cell cultured on a rigid support by force microscopy", Biophys.
+J. 114, 2923 (2018).
 """
 
 from __future__ import annotations
@@ -56,6 +61,7 @@ __all__ = [
     "dimitriadis_factor",
     "dimitriadis_force",
     "flat_punch_stiffness",
+    "garcia_factor",
     "hertz_force",
     "sneddon_cone_force",
     "sneddon_indentation",
@@ -177,6 +183,27 @@ def dimitriadis_factor(chi, poisson: float, base: str) -> np.ndarray:
     c2 = 4.0 * alpha**2 / pi**2
     c3 = -8.0 / pi**3 * (alpha**3 + 4.0 * pi**2 * beta / 15.0)
     c4 = 16.0 * alpha / pi**4 * (alpha**3 + 3.0 * pi**2 * beta / 5.0)
+    return 1.0 + x * (c1 + x * (c2 + x * (c3 + x * c4)))
+
+
+#: Garcia and Garcia 2018's bottom-effect series of a paraboloid on a bonded layer, nu = 1/2:
+#: the coefficients of chi^1..chi^4
+GARCIA_PARABOLOID = (1.133, 1.497, 1.469, 0.755)
+
+
+def garcia_factor(chi) -> np.ndarray:
+    r"""The thin-layer correction ``F / F_Hertz`` of Garcia and Garcia 2018.
+
+    .. math:: 1 + 1.133\chi + 1.497\chi^2 + 1.469\chi^3 + 0.755\chi^4
+
+    for a paraboloid on a bonded incompressible layer (nu = 1/2), ``chi =
+    sqrt(R delta) / t`` as in :func:`dimitriadis_factor`. Its first
+    coefficient is Dimitriadis et al.'s; the second is the self-consistent
+    ``(7/6) c_1^2`` of the rigid shift of the contact where theirs is
+    ``c_1^2`` (docs/model.md section 3).
+    """
+    x = np.asarray(chi, dtype=float)
+    c1, c2, c3, c4 = GARCIA_PARABOLOID
     return 1.0 + x * (c1 + x * (c2 + x * (c3 + x * c4)))
 
 

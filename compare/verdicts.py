@@ -133,9 +133,15 @@ def case_verdicts(cmp: Comparison, scope: str = "case") -> list[Verdict]:
     return out
 
 
-def _radius_verdict(study: Study, rule: Rule) -> Verdict | None:
-    """"within X for R_s >= Y": the smallest R_s from which all larger agree."""
-    rs = study.column("sphere_radius_m")
+#: the size studies: scope, size column, its symbol, unit and scale for the sentences
+_SIZES = {"finite_size": ("finite size", "sphere_radius_m", "R_s", "um", 1e6),
+          "thickness": ("thickness", "thickness_m", "t", "nm", 1e9)}
+
+
+def _size_verdict(study: Study, rule: Rule) -> Verdict | None:
+    """"within X for R_s >= Y" (or t >= Y): the smallest size from which all larger agree."""
+    scope, column, symbol, unit, scale = _SIZES[study.name]
+    rs = study.column(column)
     v = study.column(rule.metric)
     ok = np.isfinite(v)
     if not ok.any():
@@ -146,18 +152,18 @@ def _radius_verdict(study: Study, rule: Rule) -> Verdict | None:
     limit = rule.format(rule.threshold)
     good = v <= rule.threshold
     tail = np.flatnonzero(~good)
-    worst = f"{rule.format(v.max())} at R_s = {rs[np.argmax(v)] * 1e6:g} um"
+    worst = f"{rule.format(v.max())} at {symbol} = {rs[np.argmax(v)] * scale:.4g} {unit}"
     if not len(tail):
-        return Verdict("finite size", rule.label, worst, limit, "agrees",
-                       f"half-space {rule.label} within {limit} at every R_s studied "
-                       f"({rs[0] * 1e6:g}-{rs[-1] * 1e6:g} um)")
+        return Verdict(scope, rule.label, worst, limit, "agrees",
+                       f"half-space {rule.label} within {limit} at every {symbol} studied "
+                       f"({rs[0] * scale:.4g}-{rs[-1] * scale:.4g} {unit})")
     if tail[-1] == len(rs) - 1:
-        return Verdict("finite size", rule.label, worst, limit, "differs",
-                       f"half-space {rule.label} not within {limit} even at R_s = "
-                       f"{rs[-1] * 1e6:g} um ({rule.format(v[-1])})")
+        return Verdict(scope, rule.label, worst, limit, "differs",
+                       f"half-space {rule.label} not within {limit} even at {symbol} = "
+                       f"{rs[-1] * scale:.4g} {unit} ({rule.format(v[-1])})")
     start = rs[tail[-1] + 1]
-    return Verdict("finite size", rule.label, worst, limit, "agrees for large R_s",
-                   f"half-space {rule.label} within {limit} for R_s >= {start * 1e6:g} um")
+    return Verdict(scope, rule.label, worst, limit, f"agrees for large {symbol}",
+                   f"half-space {rule.label} within {limit} for {symbol} >= {start * scale:.4g} {unit}")
 
 
 def _worst_verdict(study: Study, rule: Rule, scope: str, keys: tuple[str, ...]) -> Verdict | None:
@@ -208,8 +214,8 @@ def study_verdicts(study: Study) -> list[Verdict]:
                                      "max_contact_radius")]
     out = []
     for rule in rules:
-        if study.name == "finite_size":
-            v = _radius_verdict(study, rule)
+        if study.name in _SIZES:
+            v = _size_verdict(study, rule)
         elif study.name == "poisson_holder":
             v = _worst_verdict(study, rule, "Poisson/holder", ("holder", "poisson"))
         else:

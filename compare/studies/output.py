@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.studies.common import Study
-from vecontact.io import write_atomic_text, write_json
+from vecontact.io import write_atomic, write_atomic_text, write_json
 from vecontact.plots import new_figure
 
 __all__ = ["plot_study", "study_csv", "write_study"]
@@ -46,10 +46,15 @@ def study_csv(study: Study) -> str:
 
 
 def write_study(study: Study, out_dir: str | Path, *, plots: bool = True) -> list[Path]:
-    """Write ``<name>.csv``, ``<name>.json`` (fits, notes) and ``<name>.png``."""
+    """Write ``<name>.csv``, ``<name>.json`` (fits, notes) and ``<name>.png``.
+
+    Each file atomically, and the figure is drawn before any is written: a
+    study whose plot fails leaves no table without its figure.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    fig = _figure(study) if plots and study.rows else None
     if study.skipped is None:
         write_atomic_text(out / f"{study.name}.csv", study_csv(study))
         written.append(out / f"{study.name}.csv")
@@ -57,15 +62,23 @@ def write_study(study: Study, out_dir: str | Path, *, plots: bool = True) -> lis
             "failures": study.failures, "skipped": study.skipped, "wall_time_s": study.wall_time}
     write_json(out / f"{study.name}.json", meta)
     written.append(out / f"{study.name}.json")
-    if plots and study.rows:
+    if fig is not None:
         path = out / f"{study.name}.png"
-        plot_study(study, path)
+        write_atomic(path, lambda fh: fig.savefig(fh, format="png"))
         written.append(path)
     return written
 
 
 def plot_study(study: Study, path: str | Path) -> Path:
-    """One PNG per study (errors in percent)."""
+    """One PNG per study (errors in percent), written atomically."""
+    fig = _figure(study)
+    write_atomic(Path(path), lambda fh: fig.savefig(fh, format="png"))
+    return Path(path)
+
+
+def _figure(study: Study):
+    if study.name == "thickness":
+        return _thickness_figure(study)
     fig, ax = new_figure(figsize=(6.4, 4.4), dpi=110)
     if study.name == "convergence":
         _plot_convergence(ax, study)
@@ -78,8 +91,7 @@ def plot_study(study: Study, path: str | Path) -> Path:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
-    return Path(path)
+    return fig
 
 
 def _plot_finite_size(ax, study: Study) -> None:
@@ -132,3 +144,50 @@ def _plot_convergence(ax, study: Study) -> None:
                 ax.loglog(f[keep], err[keep], "o-", label=f"{solver} {param.split('.')[1]}: {label}{tag}")
     ax.set_xlabel("parameter / default value")
     ax.set_ylabel("|q - q(finest)| / q(finest) (%)")
+
+
+#: the thickness study's curves: column, label (the FEM comparison is drawn apart)
+THICKNESS_PLOTTED = (
+    ("apparent_E", "apparent E (Hertz fit)"),
+    ("pull_off", "pull-off force"),
+    ("dissipation", "dissipated energy"),
+    ("max_contact_radius", "max contact radius"),
+)
+
+
+def _thickness_figure(study: Study):
+    """|error| (%) against chi (left, with the published corrections) and a/t (right)."""
+    fig, axes = new_figure(figsize=(11.0, 4.6), dpi=110, ncols=2)
+    for ax, x_name, x_label in ((axes[0], "chi", "chi = sqrt(R delta) / t"),
+                                (axes[1], "a_over_t", "contact radius / thickness  a / t")):
+        x = study.column(x_name)
+        for key, label in THICKNESS_PLOTTED:
+            y = np.abs(study.column(key)) * 100
+            ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
+            if not ok.any():
+                continue
+            (line,) = ax.loglog(x[ok], y[ok], "o", label=label)
+            fit = study.fits.get(key if x_name == "chi" else f"{key} vs a/t")
+            if fit:
+                xs = np.geomspace(x[ok].min(), x[ok & (study.column("chi") <= fit["chi_max"])].max(), 50)
+                ax.loglog(xs, 100 * fit["prefactor"] * xs ** fit["exponent"], "-",
+                          color=line.get_color(), lw=1, label=f"fit ~ x^{fit['exponent']:.2f}")
+        for key, label, style in (("dimitriadis_apparent_E", "Dimitriadis 2002 (same fit)", "k--"),
+                                  ("garcia_apparent_E", "Garcia & Garcia 2018 (same fit)", "k:")):
+            y = np.abs(study.column(key)) * 100
+            ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
+            if ok.sum() > 1:
+                ax.loglog(x[ok], y[ok], style, lw=1.2, label=label)
+        for key, label, marker in (("fem_apparent_E", "kernel vs FEM layer: apparent E", "x"),
+                                   ("fem_pull_off", "kernel vs FEM layer: pull-off", "+")):
+            y = np.abs(study.column(key)) * 100
+            ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
+            if ok.any():
+                ax.loglog(x[ok], y[ok], marker, color="k", ms=8, label=label)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel("|error of the half-space assumption| (%)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(study.title, fontsize=9)
+    fig.tight_layout()
+    return fig
