@@ -147,8 +147,9 @@ def test_a_load_drive_is_refused():
 
 def test_compare_command_runs_the_study(tmp_path):
     out = tmp_path / "c"
+    small = ("forces.hamaker=1e-21", "geometry.radius=1e-6", "drive.start=5e-9", "drive.turn=-3e-9")
     code = main(["compare", "--study", "thickness", "--reduced", "--no-case", "--quiet", "--out",
-                 str(out), "--set", "forces.hamaker=1e-21"])
+                 str(out), *(a for s in small for a in ("--set", s))])
     assert code == 0
     assert (out / "thickness.csv").exists() and (out / "thickness.png").exists()
     assert "thickness.png" in (out / "report.md").read_text()
