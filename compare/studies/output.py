@@ -157,7 +157,7 @@ THICKNESS_PLOTTED = (
 
 def _thickness_figure(study: Study):
     """|error| (%) against chi (left, with the published corrections) and a/t (right)."""
-    fig, axes = new_figure(figsize=(11.0, 4.6), dpi=110, ncols=2)
+    fig, axes = new_figure(figsize=(13.0, 4.6), dpi=110, ncols=2)
     for ax, x_name, x_label in ((axes[0], "chi", "chi = sqrt(R delta) / t"),
                                 (axes[1], "a_over_t", "contact radius / thickness  a / t")):
         x = study.column(x_name)
@@ -187,7 +187,7 @@ def _thickness_figure(study: Study):
         ax.set_xlabel(x_label)
         ax.set_ylabel("|error of the half-space assumption| (%)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=7)
     fig.suptitle(study.title, fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 0.8, 1.0))  # the legend beside the panels, over no data
     return fig
