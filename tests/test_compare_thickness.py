@@ -112,15 +112,16 @@ def test_incompressible_layer_against_garcia():
 
 
 def test_fem_points_only_where_asked():
-    """The FEM columns at ``fem_chis`` only; a FEM equal to the layer kernel gives zeros."""
+    """The FEM columns at ``fem_chis`` only (a row of its own); a FEM equal to the layer kernel
+    gives zeros."""
     solve = load_solver("halfspace")
 
     def fem(case):  # a stand-in FEM: the layer kernel itself
         return dataclasses.replace(solve(case), solver="fem", method="stand-in")
 
-    s = thickness(default_case().with_overrides(WEAK_ELASTIC), chis=(0.1, 0.5), fem_chis=(0.5,),
+    s = thickness(default_case().with_overrides(WEAK_ELASTIC), chis=(0.1,), fem_chis=(0.5,),
                   cache=_cache(fem=fem))
-    assert s.rows[0]["chi"] < s.rows[1]["chi"]
+    assert len(s.rows) == 2 and s.rows[0]["chi"] < s.rows[1]["chi"]
     assert "fem_pull_off" not in s.rows[0]
     assert s.rows[1]["fem_apparent_E"] == pytest.approx(0, abs=1e-12)
     assert s.rows[1]["fem_pull_off"] == pytest.approx(0, abs=1e-12)

@@ -73,6 +73,13 @@ FITTED_METRICS = ("apparent_E", "pull_off", "dissipation", "max_contact_radius")
 DIMITRIADIS_CHI_MAX = 1.0
 #: Poisson ratio of Garcia and Garcia's bonded series (incompressible layers)
 GARCIA_POISSON = 0.5
+#: the layer kernel against the FEM layer body, at ``fem_chis``
+FEM_COLUMNS = ("fem_apparent_E", "fem_pull_off", "fem_dissipation", "fem_max_contact_radius",
+               "fem_force_rms")
+#: the sign convention, said in the report beside the table
+CONVENTION = ("Errors of the half space against the layer, (half space - layer) / layer; "
+              "apparent_E = E_fit(layer) / E_fit(half space) - 1 of a Hertz fit to the approach; "
+              "fem_*: the layer kernel against the FEM layer body, (kernel - FEM) / FEM.")
 
 
 def nominal_depth(case: Case) -> float:
@@ -164,9 +171,6 @@ def _fem_columns(cache: RunCache, layer: Result, variant: Case, label: str,
     """The layer kernel against the FEM layer body on ``variant`` (``fem_*`` columns)."""
     try:
         fe = cache.run("fem", variant)
-    except SolverUnavailable as exc:
-        study.notes.append(f"FEM points skipped: {exc}")
-        return {}
     except (SolverError, CaseError) as exc:
         study.failures.append(f"{label}, FEM: {exc}")
         return {}
@@ -204,10 +208,6 @@ def _row(cache: RunCache, case: Case, half: Result, k_half: float | None, chi_ta
     return row
 
 
-FEM_COLUMNS = ("fem_apparent_E", "fem_pull_off", "fem_dissipation", "fem_max_contact_radius",
-               "fem_force_rms")
-
-
 def _fit_laws(study: Study) -> None:
     chi = study.column("chi")
     for x_name, label in (("chi", "chi"), ("a_over_t", "a/t")):
@@ -239,8 +239,8 @@ def thickness(
         Nominal ``chi = sqrt(R d) / t`` of the layers, d the drive's depth
         (:func:`nominal_depth`): t = sqrt(R d) / chi.
     fem_chis : sequence of float
-        The entries of ``chis`` at which the FEM layer body runs too (empty:
-        no FEM run).
+        Where the FEM layer body runs too (added to ``chis``; empty: no FEM
+        run).
     base, poisson : optional
         The layer's base and Poisson ratio (:func:`layer_case`).
     cache : RunCache, optional
@@ -269,6 +269,7 @@ def thickness(
                "garcia_apparent_E": "1", **METRIC_UNITS,
                **{c: "1" if c != "fem_force_rms" else "1 (of pull-off)" for c in FEM_COLUMNS}},
         x="chi",
+        notes=[CONVENTION],
     )
     hertz = case.geometry.probe.is_paraboloid  # the probes a Hertz fit describes
     if not hertz:
@@ -288,7 +289,7 @@ def thickness(
     fem_set = [c for c in fem_chis if cache.has("fem")]
     if len(fem_set) < len(tuple(fem_chis)):
         study.notes.append(f"FEM points skipped: {cache.missing_reason('fem')}")
-    for chi in sorted(chis):
+    for chi in sorted(set(chis) | set(fem_chis)):
         fem = any(math.isclose(chi, c, rel_tol=1e-9) for c in fem_set)
         row = _row(cache, case, half, k_half, chi, depth, fem, study, base=base, poisson=poisson)
         if row is not None:
