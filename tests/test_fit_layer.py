@@ -20,10 +20,11 @@ from scipy.integrate import quad
 from compare.reference import dimitriadis_factor
 from fit.engine import FitSettings, fit_curves
 from fit.forward import Drive, _path_case
+from fit.output import case_toml
 from fit.synthetic import synthetic_curve
 from halfspace import solve
 from halfspace.layer import transfer_minus_one
-from vecontact.case import default_case
+from vecontact.case import default_case, load_case
 
 E = 1e9
 SMALL = {"geometry.radius": 1e-6, "drive.start": 5e-9, "drive.turn": -3e-9, "material.E": E,
@@ -34,7 +35,7 @@ LAYER = {"sample": {"thickness": THICKNESS, "base": "bonded", "poisson": POISSON
 SETTINGS = FitSettings(n_starts=1, n_bins=30, workers=1, nuisance=("data.force_offset",))
 
 
-def test_the_forward_run_keeps_the_layer_and_the_probe():
+def test_the_forward_run_and_the_fitted_case_keep_the_layer_and_the_probe(tmp_path):
     case = default_case().with_overrides({**LAYER, "geometry.probe": "cone",
                                           "geometry.half_angle": 1.2})
     drive = Drive(np.array([0.0, 1e-2]), np.array([5e-9, -3e-9]))
@@ -42,6 +43,9 @@ def test_the_forward_run_keeps_the_layer_and_the_probe():
         run = _path_case(case, drive, 0.0, coarse=coarse)
         assert run.sample == case.sample and run.geometry == case.geometry
         assert run.drive.kind == "path"
+    (tmp_path / "fitted_case.toml").write_text(case_toml(case.to_dict()))  # as fit/output.py does
+    fitted = load_case(tmp_path / "fitted_case.toml")
+    assert fitted.sample == case.sample and fitted.geometry == case.geometry
 
 
 @pytest.fixture(scope="module")
