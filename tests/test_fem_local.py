@@ -10,6 +10,8 @@ error when the iteration is cut short.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -23,6 +25,17 @@ from vecontact.case import default_case
 BASE = {"geometry.radius": 20e-6, "fem.size_slope": 0.6, "fem.max_element_size": 2e-6}
 
 
+def drive_case():
+    """Approach 3 nm -> jump in -> -0.5 nm."""
+    return default_case().with_overrides({**BASE, "drive.start": 3e-9, "drive.turn": -0.5e-9})
+
+
+@functools.cache
+def whole_surface_block():
+    """The drive on the whole surface block: the reference of both local-block paths."""
+    return solve(drive_case().with_overrides({"fem.method": "condensed"}))
+
+
 def test_local_block_equals_whole_surface_block_on_a_drive():
     """Approach 3 nm -> jump in -> -0.5 nm at R_s = 20 um.
 
@@ -30,9 +43,9 @@ def test_local_block_equals_whole_surface_block_on_a_drive():
     limit, so the curves agree to round-off times the conditioning; 1e-6
     of the largest value is the required bound (observed ~1e-9).
     """
-    case = default_case().with_overrides({**BASE, "drive.start": 3e-9, "drive.turn": -0.5e-9})
+    case = drive_case()
     local = solve(case)
-    whole = solve(case.with_overrides({"fem.method": "condensed"}))
+    whole = whole_surface_block()
     assert local.method == "local" and len(local) == len(whole)
     np.testing.assert_allclose(local.t, whole.t, rtol=1e-12)
     for name in ("force", "u0", "h_center", "contact_radius"):
@@ -57,8 +70,8 @@ def test_cg_path_of_the_local_block_equals_the_chord_path_of_the_whole_block(mon
     is the required bound, as above."""
     import fem.newton
 
-    case = default_case().with_overrides({**BASE, "drive.start": 3e-9, "drive.turn": -0.5e-9})
-    whole = solve(case.with_overrides({"fem.method": "condensed"}))
+    case = drive_case()
+    whole = whole_surface_block()
     assert whole.diagnostics["n_cg"] > 0  # chord solves
     monkeypatch.setattr(fem.newton, "CG_MIN_BLOCK", 1)
     local = solve(case)
