@@ -13,6 +13,13 @@ through the first and last sample of the segment (so that the turning
 points keep their depth): that smooths the measurement noise of h0 out
 of the drive while keeping the speed of every segment.
 
+Lead-in: a curve cut to a window close to the surface can start below
+where the body jumps in, where no relaxed state exists to start from
+(:class:`~vecontact.errors.NoRelaxedStart`). The experiment came from
+higher up: the run is repeated with the approach extended upward at the
+first segment's speed (:func:`with_lead_in`; 10 z0, then 4x longer, up to
+:data:`LEAD_IN_TRIES` times) and evaluated at the samples' times only.
+
 Numerics: the fit coarsens the case's settings by :data:`FIT_COARSENING`,
 a 10x looser step tolerance and a 2x longer largest drive step, and
 freezes the radial grid for the whole fit (:func:`frozen_grid`: the
@@ -36,7 +43,7 @@ import numpy as np
 from fit.data import Curve
 from halfspace.settings import Numerics
 from vecontact.case import Case
-from vecontact.errors import SolverError
+from vecontact.errors import NoRelaxedStart, SolverError
 from vecontact.solvers import SOLVERS
 
 __all__ = [
@@ -143,6 +150,41 @@ def _path_case(case: Case, drive: Drive, h0_offset: float, *, coarse: bool) -> C
     return case.with_overrides(overrides)
 
 
+#: lead-ins tried on a drive with no relaxed start: 10 z0, 40 z0, 160 z0 of extra approach
+LEAD_IN_TRIES = 3
+
+
+def with_lead_in(drive: Drive, length: float) -> tuple[Drive, float]:
+    """``drive`` with its approach extended upward by ``length`` (m) at the speed of its
+    first knot interval, and the time (s) that adds before the first sample."""
+    speed = abs(float((drive.h0[1] - drive.h0[0]) / (drive.t[1] - drive.t[0])))
+    if not speed > 0.0:
+        raise NoRelaxedStart("the drive starts below the jump in and does not move at its start: "
+                             "no approach to extend upward", t=float(drive.t[0]))
+    lead = length / speed
+    t = np.concatenate([drive.t[:1], drive.t + lead])
+    h0 = np.concatenate([drive.h0[:1] + length, drive.h0])
+    return Drive(t, h0, drive.spring_constant), lead
+
+
+def _solve_path(case: Case, drive: Drive, h0_offset: float, *, coarse: bool):
+    """The solver's result on ``drive`` and the time shift (s) of its samples (a lead-in)."""
+    solve = SOLVERS[FIT_SOLVER].load()
+    try:
+        return solve(_path_case(case, drive, h0_offset, coarse=coarse)), 0.0
+    except NoRelaxedStart as exc:
+        failure = exc
+    length = 10.0 * case.forces.z0
+    for _ in range(LEAD_IN_TRIES):
+        longer, lead = with_lead_in(drive, length)
+        try:
+            return solve(_path_case(case, longer, h0_offset, coarse=coarse)), lead
+        except NoRelaxedStart as exc:
+            failure = exc
+        length *= 4.0
+    raise failure
+
+
 def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
                 grid_coarsening: float = 2.0) -> dict[str, float]:
     """Numerics overrides that fix the radial grid of one calibration run.
@@ -151,11 +193,9 @@ def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
     overrides set ``dr`` = ``grid_coarsening`` x its finest spacing, its
     extent ``r_max`` and its pressure order, unless the case sets them.
     """
-    solve = SOLVERS[FIT_SOLVER].load()
-
     if case.numerics.dr is not None or case.numerics.grid != "graded":
         return {}
-    settings = solve(_path_case(case, drive, h0_offset, coarse=True)).settings
+    settings = _solve_path(case, drive, h0_offset, coarse=True)[0].settings
     return {
         "numerics.dr": grid_coarsening * settings["dr_min_m"],
         "numerics.r_max": case.numerics.r_max or settings["r_max_m"],
@@ -166,10 +206,8 @@ def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
 def model_force(case: Case, drive: Drive, h0_offset: float, t_eval: np.ndarray,
                 *, coarse: bool = True) -> np.ndarray:
     """Model force (N) at the times ``t_eval`` with the drive shifted by ``h0_offset``."""
-    solve = SOLVERS[FIT_SOLVER].load()
-
-    result = solve(_path_case(case, drive, h0_offset, coarse=coarse))
-    return np.interp(t_eval, result.t, result.force)
+    result, lead = _solve_path(case, drive, h0_offset, coarse=coarse)
+    return np.interp(t_eval + lead, result.t, result.force)
 
 
 class RunTimeLimit(SolverError):

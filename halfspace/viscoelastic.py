@@ -45,12 +45,16 @@ from halfspace.model import Model
 from halfspace.static import A_SWITCH
 from halfspace.step_control import StepControl, StepStats
 from halfspace.transfer import transfer
-from vecontact.errors import NewtonFailure, SolverError
+from vecontact.errors import NewtonFailure, NoRelaxedStart, SolverError
 from vecontact.progress import report
 
 __all__ = ["StepRecord", "ViscoelasticStepper"]
 
 log = logging.getLogger(__name__)
+
+#: what a drive that starts below the jump in needs
+START_HIGHER = ("the drive starts inside the range of the surface force, below the jump in: "
+                "start it higher (drive.start or the first path point)")
 
 
 def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
@@ -181,12 +185,12 @@ class ViscoelasticStepper:
                     try:
                         ev = self.edge.relaxed_in_contact(h0, self.c_inf)
                     except NewtonFailure as exc2:
-                        raise SolverError(
+                        raise NoRelaxedStart(
                             f"no relaxed equilibrium at the start of the drive ({exc}; in "
-                            f"contact: {exc2})", t=0.0, h0=h0 * self.model.z0) from None
+                            f"contact: {exc2}); {START_HIGHER}", t=0.0, h0=h0 * self.model.z0) from None
                     return self.history.relaxed(ev)
-                raise SolverError(f"no relaxed equilibrium at the start of the drive ({exc})",
-                                  t=0.0, h0=h0 * self.model.z0) from None
+                raise NoRelaxedStart(f"no relaxed equilibrium at the start of the drive ({exc}); "
+                                     f"{START_HIGHER}", t=0.0, h0=h0 * self.model.z0) from None
             new = self.grid.model_for(ev)
             if new is model:
                 break

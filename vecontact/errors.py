@@ -46,6 +46,14 @@ class SolverError(RuntimeError):
         super().__init__(text)
 
 
+class NoRelaxedStart(SolverError):
+    """No relaxed equilibrium where a timed drive starts: it starts inside the
+    range of the surface force, below where the body would have jumped in on
+    its way there (a force curve cut to a window close to the surface). A
+    caller that knows the approach (the fit, from the measured curve) runs it
+    again from higher up."""
+
+
 class NewtonFailure(RuntimeError):
     """A nonlinear step solve that did not converge, or converged to an
     unstable state.
