@@ -22,10 +22,11 @@ HALFSPACE_RATIO = 1.0043
 def test_soft_elastic_sphere_jumps_in_and_pulls_off_at_jkr():
     # a short static drive through the jump in (h0 = 3.94 nm) and back past the
     # force minimum of the retract (JKR: delta = -4.9 nm; the FEM's at h0 = 5.26 nm);
-    # a twice coarser drive step keeps the test fast
+    # a twice coarser drive step and a gap tolerance of 0.1 keep the test fast (the pull-off
+    # at gap_tol 0.05 and 0.1: 1.0258 of JKR at both; 47 s and 40 s of CPU)
     case = load_case(None, {
         "material.E": 1e8, "drive.kind": "static", "drive.start": 6.0e-9,
-        "drive.turn": 3.85e-9, "fem.max_drive_step": 0.25e-9})
+        "drive.turn": 3.85e-9, "fem.max_drive_step": 0.25e-9, "fem.gap_tol": 0.1})
     res = solve(case)
     ins = [j for j in res.jumps if j.kind == "in"]
     assert len(ins) == 1
