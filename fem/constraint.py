@@ -42,7 +42,7 @@ from fem.step_control import gap_change
 from fem.stepping import State, StepSystem, step_load, step_update
 from vecontact.case import Case
 from vecontact.errors import NewtonFailure, SolverError
-from vecontact.observables import contact_radius, retract_cap_reached
+from vecontact.observables import contact_radius, no_stable_lever_start, retract_cap_reached
 from vecontact.result import Jump, Profiles, Result
 
 __all__ = ["solve_constrained"]
@@ -215,8 +215,11 @@ class _Constrained:
         t0 = float(self.tk[0])
         if not self.load:
             zero = sys_.zero_state(t0, float(self.vk[0]))
-            h0, u, _, F = self.solve(sys_.law.prony.long_term, np.zeros(self.model.basis.N),
-                                     float(self.vk[0]), zero.u, t0)
+            try:
+                h0, u, _, F = self.solve(sys_.law.prony.long_term, np.zeros(self.model.basis.N),
+                                         float(self.vk[0]), zero.u, t0)
+            except NewtonFailure as exc:  # the fold test included: an unstable start
+                raise no_stable_lever_start(self.case, "fem", float(self.vk[0]), str(exc)) from None
             return State(t0, h0, u, sys_.model.strain.strain(u), zero.hist), F
         # contact made at t = 0: instantaneous modulus, no history; walk in until
         # the state carries the first load stably

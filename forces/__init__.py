@@ -10,6 +10,7 @@ from forces.vdw import (
     dmt_pull_off,
     jkr_pull_off,
     jkr_separation,
+    lever_jump_in_base,
     tabor_parameter,
     work_of_adhesion,
 )
@@ -21,6 +22,7 @@ __all__ = [
     "dmt_pull_off",
     "jkr_pull_off",
     "jkr_separation",
+    "lever_jump_in_base",
     "tabor_parameter",
     "work_of_adhesion",
 ]

@@ -34,6 +34,7 @@ __all__ = [
     "dmt_pull_off",
     "jkr_pull_off",
     "jkr_separation",
+    "lever_jump_in_base",
     "tabor_parameter",
     "work_of_adhesion",
 ]
@@ -88,6 +89,18 @@ def jkr_separation(radius: float, work: float, modulus: float) -> float:
     """
     e_star = modulus / 2.0
     return 0.75 * (math.pi**2 * work**2 * radius / e_star**2) ** (1.0 / 3.0)
+
+
+def lever_jump_in_base(radius: float, hamaker: float, spring_constant: float) -> float:
+    """Base position Z (m, > 0) at which a cantilever of ``spring_constant`` (N/m) jumps in.
+
+    The rigid sphere in the far field of the force, ``F = -A R / (6 h^2)``:
+    the probe loses stability where ``dF/dh = k``, at ``h* = (A R / (3 k))^(1/3)``,
+    and hangs there at ``Z = h* - F/k = 1.5 h*``. An estimate: a deformable
+    body's bulge moves the jump out a little (the finite range moves it in).
+    """
+    h_star = (hamaker * radius / (3.0 * spring_constant)) ** (1.0 / 3.0)
+    return 1.5 * h_star
 
 
 def dmt_pull_off(radius: float, work: float) -> float:

@@ -63,7 +63,7 @@ from halfspace.separation import stop_rule
 from halfspace.static import DMT_FORCE
 from vecontact.case import Case
 from vecontact.errors import NewtonFailure, SolverError
-from vecontact.observables import retract_cap_reached
+from vecontact.observables import no_stable_lever_start, retract_cap_reached
 from vecontact.result import Jump, Result
 
 __all__ = ["ConstraintFold", "solve_constrained", "solve_step"]
@@ -172,8 +172,8 @@ class ConstrainedStepper:
             try:
                 ev, _ = self._solve(problem, np.zeros(n), float(self.vk[0]), 0.0)
             except NewtonFailure as exc:
-                raise SolverError(f"halfspace: no stable start at the first base position ({exc})",
-                                  t=0.0) from None
+                raise no_stable_lever_start(self.case, "halfspace", float(self.vk[0]) * m.z0,
+                                            str(exc)) from None
             return history.relaxed(ev)
         # the contact made at t = 0 (dt -> 0 from an unstressed history: the
         # instantaneous compliance): trace the fixed-h0 curve in from 5 z0 past the

@@ -69,3 +69,35 @@ def test_fem_static_drive_with_a_cantilever_jumps_in_where_the_halfspace_does():
     # measured: base 6.0798 (FEM) vs 6.0840 nm (half-space): -0.07 %, the model difference
     assert fe.jumps[0].base == pytest.approx(hs.jumps[0].base, rel=MODEL_DIFFERENCE)
     assert fe.force.max() == pytest.approx(hs.force.max(), rel=0.02)
+
+
+@pytest.mark.parametrize("solver", ["halfspace", "fem"])
+def test_a_base_that_starts_below_the_lever_jump_in_is_one_clear_failure(solver):
+    """Case 3 on a 1 N/m lever from Z = 10 nm: the probe has snapped in before (the rigid
+    sphere jumps in at Z = 1.5 (A R / 3k)^(1/3) = 10.40 nm), so no free state starts the run:
+    a SolverError naming drive.start and the estimate, never an internal exception."""
+    from forces import lever_jump_in_base
+    from vecontact.case import default_case
+    from vecontact.errors import SolverError
+
+    case = default_case().with_overrides({"cantilever.spring_constant": 1.0})
+    estimate = lever_jump_in_base(case.radius, case.forces.hamaker, 1.0)
+    assert case.drive.start < estimate
+    with pytest.raises(SolverError) as err:
+        run_case(case, solver)
+    message = str(err.value)
+    assert f"{solver}: no stable start" in message and "drive.start" in message
+    assert f"Z = {estimate * 1e9:.3g} nm" in message
+
+
+def test_the_lever_jump_in_estimate_is_where_the_half_space_jumps_in():
+    """From Z = 12.5 nm the half space (E = 1 GPa relaxed: a slight bulge) jumps in at the
+    estimate within 0.5 % (measured 10.4065 nm against 10.4004 nm)."""
+    from forces import lever_jump_in_base
+    from vecontact.case import default_case
+
+    case = default_case().with_overrides({"cantilever.spring_constant": 1.0,
+                                          "drive.start": 12.5e-9, "drive.turn": -2e-9})
+    (jump,) = [j for j in run_case(case, "halfspace").jumps if j.kind == "in"]
+    assert jump.base == pytest.approx(lever_jump_in_base(case.radius, case.forces.hamaker, 1.0),
+                                      rel=5e-3)

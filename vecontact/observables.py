@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from forces import derjaguin_force, jkr_pull_off
+from forces import derjaguin_force, jkr_pull_off, lever_jump_in_base
 from vecontact.drive import RETRACT
 from vecontact.errors import SolverError
 from vecontact.result import Jump, Result
@@ -245,3 +245,19 @@ def retract_cap_reached(case, solver: str, *, t: float | None = None, h0: float 
                        f"{what} past drive.start (drive.max_retract); raise drive.max_retract",
                        t=t, h0=h0)
 
+
+
+def no_stable_lever_start(case, solver: str, base: float, detail: str) -> SolverError:
+    """The failure of a cantilever drive with no stable state at its first base position.
+
+    Where the base starts below the lever's jump in, the probe has snapped in
+    already: there is no free state to start from. The message gives the
+    rigid-sphere estimate of the jump in (:func:`forces.lever_jump_in_base`).
+    ``base``: the first base position (m); ``detail``: the solver's own reason.
+    """
+    k = case.cantilever.spring_constant
+    z_in = lever_jump_in_base(case.radius, case.forces.hamaker, k)
+    return SolverError(f"{solver}: no stable start at the first base position, Z = "
+                       f"{base * 1e9:.4g} nm ({detail}): a {k:g} N/m lever jumps in near "
+                       f"Z = {z_in * 1e9:.3g} nm (rigid-sphere estimate); start the base above it "
+                       "(drive.start or the first path point)", t=0.0)
