@@ -53,7 +53,7 @@ from scipy.optimize import least_squares
 
 from fit import preprocess
 from fit.data import Curve
-from fit.forward import Drive, ForwardRunner, calibrated_grid, drive_for
+from fit.forward import Drive, FitStopped, ForwardRunner, calibrated_grid, drive_for
 from fit.params import DEFAULT_NUISANCE, WORK_KEY, Free, case_with, physical_free
 from fit.quality import curve_quality, pull_off, quality_warnings
 from fit.residual import Bins, bin_curve, robust_cost, robust_weights, sample_curve
@@ -467,14 +467,6 @@ def _long_step(problem: _Problem, x: np.ndarray, jac: np.ndarray, res: np.ndarra
     return best
 
 
-class FitStopped(Exception):  # noqa: N818 - a stop, not an error
-    """The fit was stopped (``reason``: "time limit" or "interrupted") before it converged."""
-
-    def __init__(self, reason: str):
-        super().__init__(reason)
-        self.reason = reason
-
-
 #: the keys that set the adhesion, scaled down by the gentler starts
 ADHESION_KEYS = ("forces.hamaker", WORK_KEY)
 #: factors on the adhesion (the Hamaker constant) of the gentler starts, tried in turn when
@@ -800,7 +792,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     started = time.perf_counter()
     deadline = None if settings.max_time is None else started + settings.max_time
     with ForwardRunner(settings.workers, coarse=settings.coarse,
-                       time_limit=settings.run_time_limit) as runner:
+                       time_limit=settings.run_time_limit, deadline=deadline) as runner:
         runner.on_run = progress
         problem = _Problem(case, curves, params, settings, runner, deadline=deadline)
         lo = np.array([f.x_bounds[0] for f in params])

@@ -34,7 +34,7 @@ from __future__ import annotations
 import os
 import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -273,6 +273,14 @@ def _task(args):
     return _guarded(lambda: model_force(case, drive, offset, t_eval, coarse=coarse), limit)
 
 
+class FitStopped(Exception):  # noqa: N818 - a stop, not an error
+    """The fit was stopped (``reason``: "time limit" or "interrupted") before it converged."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
 class ForwardRunner:
     """Runs batches of forward models, in parallel processes when ``workers > 1``.
 
@@ -280,12 +288,17 @@ class ForwardRunner:
     ----------
     workers
         Processes (default: at most 2, and not more than the CPUs).
+    deadline
+        ``time.perf_counter()`` after which a batch is not waited for: its
+        running tasks are terminated and :class:`FitStopped` ("time limit")
+        is raised (in one process: checked between runs).
     """
 
     def __init__(self, workers: int | None = None, *, coarse: bool = True,
-                 time_limit: float | None = None):
+                 time_limit: float | None = None, deadline: float | None = None):
         self.coarse = coarse
         self.time_limit = time_limit
+        self.deadline = deadline
         self.workers = max(1, workers if workers is not None else min(2, os.cpu_count() or 1))
         self.n_runs = 0
         self.n_timed_out = 0  # runs stopped at the time limit
@@ -295,15 +308,28 @@ class ForwardRunner:
     def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray | str]:
         """Model forces for each ``(case, drive, h0_offset, t_eval)`` (a str: the solver failed)."""
         tasks = [(*t, self.coarse, self.time_limit) for t in tasks]
-        if self._pool is None or len(tasks) == 1:
-            out = [_task(t) for t in tasks]
+        if self._pool is None:
+            out = []
+            for t in tasks:
+                self._check_deadline()
+                out.append(_task(t))
         else:
-            out = list(self._pool.map(_task, tasks))
+            futures = [self._pool.submit(_task, t) for t in tasks]
+            timeout = None if self.deadline is None else max(0.0, self.deadline - time.perf_counter())
+            done, waiting = wait(futures, timeout=timeout)
+            if waiting:  # past the deadline: the batch is not waited for
+                self.close(kill=True)
+                raise FitStopped("time limit")
+            out = [f.result() for f in futures]
         self.n_runs += len(tasks)
         self.n_timed_out += sum(isinstance(m, str) and m.startswith(TIME_LIMIT_MESSAGE) for m in out)
         if self.on_run is not None:
             self.on_run(self.n_runs)
         return out
+
+    def _check_deadline(self) -> None:
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise FitStopped("time limit")
 
     def close(self, *, kill: bool = False) -> None:
         """End the pool; ``kill``: terminate the workers' running tasks too (an

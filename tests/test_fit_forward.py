@@ -1,4 +1,4 @@
-"""The fit's forward model on a curve cut to a window below the jump in.
+"""The fit's forward model: a curve cut to a window below the jump in, and the deadline.
 
 Such a window starts where the body has jumped in already: no relaxed
 state exists there to start from, and the solver says so
@@ -11,12 +11,14 @@ curve's run at the same samples.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
 import halfspace
 from fit.data import crop
-from fit.forward import drive_for, model_force, with_lead_in
+from fit.forward import FitStopped, ForwardRunner, drive_for, model_force, with_lead_in
 from fit.synthetic import synthetic_curve
 from vecontact.case import default_case
 from vecontact.errors import NoRelaxedStart
@@ -52,3 +54,26 @@ def test_the_lead_in_keeps_the_speed_and_the_samples_times():
     assert longer.h0[0] == pytest.approx(drive.h0[0] + 5e-9)
     np.testing.assert_allclose(longer.t[1:] - lead, drive.t, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(longer.h0[1:], drive.h0)
+
+
+def _slow_task(args):
+    time.sleep(60)  # a forward run far longer than the fit's time left
+
+
+def test_a_batch_past_the_deadline_is_not_waited_for(monkeypatch):
+    """The fit's --max-time: a batch still running at the deadline is stopped, its worker
+    processes terminated, instead of ending the fit one batch late."""
+    import psutil
+
+    import fit.forward
+
+    monkeypatch.setattr(fit.forward, "_task", _slow_task)
+    started = time.perf_counter()
+    runner = ForwardRunner(2, deadline=started + 0.5)
+    with pytest.raises(FitStopped) as stop:
+        runner.run([(None, None, 0.0, None)] * 2)
+    assert stop.value.reason == "time limit"
+    assert time.perf_counter() - started < 20  # not the 60 s of the runs
+    alive = [p for p in psutil.Process().children(recursive=True) if p.is_running()
+             and p.status() != psutil.STATUS_ZOMBIE]
+    assert not alive, alive
