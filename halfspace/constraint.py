@@ -72,6 +72,11 @@ __all__ = ["ConstraintFold", "solve_constrained", "solve_step"]
 MAX_OUTER = 30
 #: a step shorter than this share of the drive that still fails is a fold
 FOLD_DT = 1e-9
+#: a vanishing step (or the state found at the same base after a failed one) is a jump when
+#: h0 moves by more than the step cap or the deformation by more than this (z0); a smaller
+#: change is a step next to a fold (measured at a soft lever's pull-off: h0 0.024 z0 and a
+#: force change of 3e-6, which was recorded as a jump out of its own)
+JUMP_MIN_DU = 0.5
 
 
 class ConstraintFold(NewtonFailure):
@@ -283,6 +288,8 @@ class ConstrainedStepper:
                 # a large change in a vanishing step: the globalized Newton has
                 # crossed the fold by itself (a stiff spring: h0 stays, u jumps)
                 jumped = True
+            if jumped and moved <= cap and float(np.abs(ev.u - state.ev.u).max()) <= JUMP_MIN_DU:
+                jumped = False  # a vanishing step next to a fold, not across it
             new = step.advance(ev, t_new)
             records.append((t_new, ev, info["iterations"]))
             kind = None

@@ -137,7 +137,9 @@ def test_a_soft_lever_pulls_off_only_when_its_base_retracts_far_enough(tmp_path)
     assert free.returncode == 0, free.stderr
     s, rows = _summary_and_rows(tmp_path / "free")
     assert s["separated"] and float(rows[-1]["contact_radius_m"]) == 0
+    # one jump in, one out: the fine steps next to the pull-off fold are no jump of their own
+    assert [j["kind"] for j in s["jumps"]] == ["in", "out"]
     out = [j for j in s["jumps"] if j["kind"] == "out"]
-    assert out and "base_m" in out[-1]
+    assert "base_m" in out[-1]
     assert out[-1]["force_after_N"] == pytest.approx(0.0, abs=1e-3 * s["jkr_pull_off_N"])
     assert s["pull_off_over_jkr"] == pytest.approx(1.03909, rel=2e-3)
