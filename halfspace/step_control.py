@@ -29,6 +29,12 @@ FAILURE_SHRINK = 0.25
 MIN_DH0 = 1e-6
 #: smallest step (model time: the shortest creep time) in a hold
 MIN_DT = 1e-9
+#: a drive step (z0) is next to a fold when it is at most FOLD_DH0 and has
+#: collapsed to at most FOLD_COLLAPSE of the longest accepted step since the
+#: last restart of the extrapolation (a step that starts small after a jump
+#: or a corner and grows is not)
+FOLD_DH0 = 1e3 * MIN_DH0
+FOLD_COLLAPSE = 1e-2
 
 
 @dataclass
@@ -65,6 +71,10 @@ class StepControl:
     max_dh0: float
     fixed_dh0: float | None
     dt: float
+    #: longest accepted drive step (z0) since the last restart
+    longest: float = 0.0
+    #: the steps have collapsed toward a fold (:meth:`near_fold`)
+    folding: bool = False
 
     @classmethod
     def start(cls, max_dh0: float, fixed_dh0: float | None, rate: float,
@@ -107,6 +117,27 @@ class StepControl:
         vanish with dt (at a change of reference grid, say) shrank to dt = 0."""
         return self.dt * rate <= MIN_DH0 if rate > 0 else self.dt <= MIN_DT
 
+    def near_fold(self, rate: float, possible: bool = True) -> bool:
+        """Whether the next step at the drive ``rate`` is taken next to a fold
+        (never where not ``possible``: the caller's condition).
+
+        From the step that has collapsed to at most FOLD_DH0 and
+        FOLD_COLLAPSE of the longest since the last restart, until the next
+        restart (the jump) or until the steps, doubling (:meth:`accept`),
+        are back to that longest (the collapse was no fold). Next to a fold
+        the error estimate does not size the steps: it grows as the distance
+        to the fold shrinks, and the steps it allows approach the fold
+        without ever crossing it.
+        """
+        dh0 = self.dt * rate
+        if not (possible and self.adaptive and rate > 0):
+            self.folding = False
+        elif self.folding:
+            self.folding = dh0 < self.longest
+        else:
+            self.folding = dh0 <= FOLD_DH0 and dh0 <= FOLD_COLLAPSE * self.longest
+        return self.folding
+
     def too_large(self, err: float, tol: float, rate: float) -> bool:
         """Whether an adaptive step with error ``err`` must be redone (not at
         the floor, :meth:`at_floor`, where it is taken as it is)."""
@@ -128,7 +159,12 @@ class StepControl:
         crosses the fold and the failing Newton there jumps."""
         if not self.adaptive:
             return
-        grow = 2.0 if err == 0.0 else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err)))
+        if restart:
+            self.longest, self.folding = 0.0, False
+        elif not self.folding:
+            self.longest = max(self.longest, self.dt * rate)
+        grow = (2.0 if self.folding or err == 0.0
+                else min(2.0, max(0.3, 0.9 * math.sqrt(tol / err))))
         if restart:
             self.dt *= 0.5
         elif grow < 1.0 and rate > 0:

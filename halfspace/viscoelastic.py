@@ -110,6 +110,7 @@ class Trial:
     start: CreepState
     guess: np.ndarray
     linear: np.ndarray | None
+    near_fold: bool = False  # steps collapsed toward a fold (StepControl.near_fold)
 
 
 @dataclass(frozen=True)
@@ -346,12 +347,21 @@ class _Walk:
         dt = self.control.propose(rate, state.t, float(self.breaks[self.k_break]))
         t_new = state.t + dt
         h0_new = float(self.h0_of_t(t_new))
+        edge = self.stepper.edge
+        # folds are taken by continuation on the edge grid in contact, where
+        # the error estimate of steps collapsing toward them is grid noise
+        near_fold = self.control.near_fold(rate, edge.moving and contact_edge(state.ev) > 0)
         # a step that failed on a moved grid is retried on the state's own:
         # close to a fold the transfer's error lies along the soft mode
-        model = state.ev.model if self.stay else self.stepper.edge.model_for_step(state.ev, t_new)
+        if self.stay:
+            model = state.ev.model
+        elif near_fold:
+            model = edge.model_near_fold(state.ev)
+        else:
+            model = edge.model_for_step(state.ev, t_new)
         start = self.stepper.moved(state, model)
         guess, linear = self._prediction(start, model, t_new, h0_new)
-        return Trial(t_new, dt, h0_new, rate, model, start, guess, linear)
+        return Trial(t_new, dt, h0_new, rate, model, start, guess, linear, near_fold)
 
     def _prediction(self, start: CreepState, model: Model, t_new: float,
                     h0_new: float) -> tuple[np.ndarray, np.ndarray | None]:
@@ -379,6 +389,17 @@ class _Walk:
         state's own grid if this one had moved).
         """
         stepper, stats, start = self.stepper, self.stats, trial.start
+        if trial.near_fold:
+            # next to a fold: by continuation, which crosses the fold when the
+            # step passes it (a jump) and lands past it otherwise (a continued
+            # step), instead of Newton at fixed h0 on a nearly singular matrix
+            try:
+                solved = self._continue(trial)
+            except NewtonFailure:
+                stats.n_failed_newton += 1
+            else:
+                self.stay = False
+                return solved
         try:
             solved = Solved(*stepper.solve_step(start, trial.dt, trial.h0_new, trial.guess,
                                                 self.cache))
@@ -389,21 +410,25 @@ class _Walk:
                 self.stay = start is not self.state
                 return None
             try:
-                step, ev, info, crossed = stepper._jump(start, trial.dt, trial.h0_new)
+                solved = self._continue(trial)
             except NewtonFailure as exc2:
                 raise SolverError(
                     f"the step problem has no stable solution ({exc}); crossing by "
                     f"continuation failed too ({exc2})",
                     t=start.t * self.si[0], h0=start.ev.h0 * self.si[1],
                 ) from None
-            self.cache.lu = None
-            if crossed:
-                stats.n_continuation_jumps += 1
-            else:
-                stats.n_continued_steps += 1
-            solved = Solved(step, ev, info, jumped=crossed, continued=not crossed)
         self.stay = False
         return solved
+
+    def _continue(self, trial: Trial) -> Solved:
+        """The step by continuation in h0 (:meth:`ViscoelasticStepper._jump`)."""
+        step, ev, info, crossed = self.stepper._jump(trial.start, trial.dt, trial.h0_new)
+        self.cache.lu = None
+        if crossed:
+            self.stats.n_continuation_jumps += 1
+        else:
+            self.stats.n_continued_steps += 1
+        return Solved(step, ev, info, jumped=crossed, continued=not crossed)
 
     def judge(self, trial: Trial, solved: Solved) -> tuple[float, float] | None:
         """The step's error and its target, or None when the step is rejected.
@@ -412,7 +437,8 @@ class _Walk:
         edge) or when the error exceeds what step control allows.
         """
         stats, ev, model = self.stats, solved.ev, trial.model
-        if self.stepper.edge.missed(ev, model, trial.t_new, solved.jumped):
+        # a continued step's trace has put its grid at its edge already
+        if self.stepper.edge.missed(ev, model, trial.t_new, solved.jumped or solved.continued):
             stats.n_rejected += 1
             stats.n_edge_misses += 1
             return None
