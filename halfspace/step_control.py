@@ -124,10 +124,14 @@ class StepControl:
         From the step that has collapsed to at most FOLD_DH0 and
         FOLD_COLLAPSE of the longest since the last restart, until the next
         restart (the jump) or until the steps, doubling (:meth:`accept`),
-        are back to that longest (the collapse was no fold). Next to a fold
+        are back to that longest (the collapse was no fold; leaving at
+        FOLD_DH0 instead cost a failed Newton solve per 2e-3 z0 at mu 59,
+        each collapse ending in the same fold mode). Next to a fold
         the error estimate does not size the steps: it grows as the distance
-        to the fold shrinks, and the steps it allows approach the fold
-        without ever crossing it.
+        to the fold shrinks, it is dominated there by the solution's error
+        along the near-null mode of the fixed-h0 Jacobian (0.01-0.06 z0
+        for steps of 1e-6 z0 at mu 59, against a target of 0.008 z0), and
+        the steps it allows approach the fold without ever crossing it.
         """
         dh0 = self.dt * rate
         if not (possible and self.adaptive and rate > 0):
@@ -137,6 +141,11 @@ class StepControl:
         else:
             self.folding = dh0 <= FOLD_DH0 and dh0 <= FOLD_COLLAPSE * self.longest
         return self.folding
+
+    def no_fold(self, rate: float) -> None:
+        """Leave the fold mode of :meth:`near_fold` where continuation could
+        not take the step: the collapse is measured again from this step."""
+        self.folding, self.longest = False, self.dt * rate
 
     def too_large(self, err: float, tol: float, rate: float) -> bool:
         """Whether an adaptive step with error ``err`` must be redone (not at

@@ -397,6 +397,7 @@ class _Walk:
                 solved = self._continue(trial)
             except NewtonFailure:
                 stats.n_failed_newton += 1
+                self.control.no_fold(trial.rate)
             else:
                 self.stay = False
                 return solved
