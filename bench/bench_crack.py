@@ -98,10 +98,10 @@ class RelaxedStart(ViscoelasticStepper):
         self.accepted = [ev]
         return self.history.relaxed(ev)
 
-    def solve_step(self, state, dt, h0, guess, cache=None):
+    def solve_step(self, state, dt, h0, guess, cache=None, retry=False):
         if dt < 1e-12 * self.t_end:
             raise StepUnderflow(f"step underflow at h0 = {state.ev.h0 * self.model.z0:.4g} m")
-        return super().solve_step(state, dt, h0, guess, cache)
+        return super().solve_step(state, dt, h0, guess, cache, retry)
 
 
 def run_relaxed_start(case: Case) -> dict:

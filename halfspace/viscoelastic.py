@@ -52,6 +52,11 @@ __all__ = ["StepRecord", "ViscoelasticStepper"]
 
 log = logging.getLogger(__name__)
 
+#: largest change of u (z0) over a step at the floor solved by the non-monotone
+#: Newton (a larger one has jumped inside the step: it is taken by continuation),
+#: as the largest change between two points of a continuation trace
+FLOOR_DU = 0.5
+
 
 def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
     out = np.zeros_like(us[0])
@@ -199,7 +204,8 @@ class ViscoelasticStepper:
         return self.history.moved(state, model)
 
     def solve_step(self, state: CreepState, dt: float, h0: float, guess: np.ndarray,
-                   cache: FactorCache | None = None) -> tuple[CreepStep, Evaluation, dict]:
+                   cache: FactorCache | None = None,
+                   retry: bool = False) -> tuple[CreepStep, Evaluation, dict]:
         """One implicit step from ``state`` over ``dt`` to the drive ``h0``.
 
         Returns ``(step, ev, info)``: the creep step (its problem, history
@@ -208,10 +214,11 @@ class ViscoelasticStepper:
         unstable equilibrium. The slope of the force against h0 at fixed
         history is :func:`halfspace.equilibrium.force_slope` of
         ``(step.problem, ev)`` (pass ``cache.lu`` to reuse the step's factor).
+        ``retry``: the non-monotone retry of :func:`halfspace.equilibrium.newton`.
         """
         step = self.history.step(state, dt)
         ev, info = newton(step.problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter,
-                          cache=cache)
+                          cache=cache, retry=retry)
         if info["det_sign"] < 0:
             raise NewtonFailure("converged to an unstable equilibrium")
         return step, ev, info
@@ -411,7 +418,7 @@ class _Walk:
                 self.stay = start is not self.state
                 return None
             try:
-                solved = self._continue(trial)
+                solved = self._at_floor(trial)
             except NewtonFailure as exc2:
                 raise SolverError(
                     f"the step problem has no stable solution ({exc}); crossing by "
@@ -420,6 +427,27 @@ class _Walk:
                 ) from None
         self.stay = False
         return solved
+
+    def _at_floor(self, trial: Trial) -> Solved:
+        """A step at the floor that Newton failed: the non-monotone Newton,
+        kept when its solution lies within ``FLOOR_DU`` of the start (no
+        jump hidden in the step), else continuation.
+
+        Next to a fold the monotone line search crawls (|F| stuck at 1e-3
+        after 60 iterations at mu 59) where full Newton steps converge to
+        round-off in 7 iterations; a step at the floor moves h0 by 1e-6 z0,
+        so a fold it converged across is located to that.
+        """
+        start = trial.start
+        try:
+            step, ev, info = self.stepper.solve_step(start, trial.dt, trial.h0_new, trial.guess,
+                                                     self.cache, retry=True)
+        except NewtonFailure:
+            pass
+        else:
+            if np.abs(ev.u - start.ev.u).max() <= FLOOR_DU:
+                return Solved(step, ev, info)
+        return self._continue(trial)
 
     def _continue(self, trial: Trial) -> Solved:
         """The step by continuation in h0 (:meth:`ViscoelasticStepper._jump`)."""

@@ -99,3 +99,37 @@ def test_halfspace_steps_do_not_shrink_below_the_floor():
     control.dt = 0.1 * MIN_DH0
     control.accept(100.0, 1.0, restart=False, rate=2.0)
     assert control.dt == pytest.approx(0.1 * MIN_DH0)
+
+
+def test_halfspace_fold_mode_starts_on_a_collapse_and_ends_at_the_jump():
+    """Steps that collapse (error estimate) from long ones to below FOLD_DH0
+    are taken next to a fold: they double whatever their error until the
+    jump restarts the extrapolation, or until they are back to the longest
+    step (no fold); steps that start small after a restart and grow are not."""
+    from halfspace.step_control import FOLD_COLLAPSE, FOLD_DH0
+
+    rate = 2.0
+    control = StepControl(max_dh0=0.5, fixed_dh0=None, dt=0.1 / rate)
+    control.accept(1.0, 1.0, restart=False, rate=rate)  # a step of 0.1 z0 taken
+    assert control.longest == pytest.approx(0.1)
+    while control.dt * rate > FOLD_DH0:
+        assert not control.near_fold(rate)
+        control.accept(100.0, 1.0, restart=False, rate=rate)  # the estimate collapses them
+    assert control.dt * rate <= FOLD_COLLAPSE * control.longest
+    assert not control.near_fold(rate, possible=False)  # a fixed grid, or no contact
+    assert control.near_fold(rate)
+    before = control.dt
+    control.accept(100.0, 1.0, restart=False, rate=rate)
+    assert control.dt == pytest.approx(2 * before)  # the error does not size them
+    assert control.near_fold(rate) and control.longest == pytest.approx(0.1)
+    control.accept(0.0, 1.0, restart=True, rate=rate)  # the jump
+    assert not control.near_fold(rate) and control.longest == 0.0
+    # after a restart the steps start small and grow: no fold
+    control.dt = 1e-6 / rate
+    control.accept(0.0, 1.0, restart=False, rate=rate)
+    assert not control.near_fold(rate)
+    # the doubling ends once the steps are back to the longest (no fold there)
+    control.longest, control.folding, control.dt = 0.1, True, 0.06 / rate
+    assert control.near_fold(rate)
+    control.accept(0.0, 1.0, restart=False, rate=rate)
+    assert not control.near_fold(rate)
