@@ -98,26 +98,6 @@ class EdgeFollower:
             return state_ev.model
         return grid.at_edge(target)
 
-    def model_near_fold(self, state_ev: Evaluation) -> Model:
-        """The grid of a step next to a fold: the state's own, while its edge
-        is within ``DRIFT`` fine spacings of the band centre (else a grid at
-        that edge, not at an extrapolated one).
-
-        Next to a fold the edge position is the near-null mode of the step's
-        Jacobian and the edge races ahead, so the solution's edge follows
-        where its grid is put: grids at the extrapolated edge made the
-        measured edges miss the band by alternating amounts growing to 10
-        fine spacings (measured at mu 59).
-        """
-        if not self.moving:
-            return state_ev.model
-        a_now = contact_edge(state_ev)
-        if a_now <= 0:
-            return self.grid.model_for(state_ev)
-        if self._left_band(state_ev, state_ev.model) is None:
-            return state_ev.model
-        return self.grid.at_edge(max(a_now, self.grid.min_scale))
-
     def missed(self, ev: Evaluation, model: Model, t_new: float, jumped: bool) -> bool:
         """Whether the step to ``ev`` on ``model`` must be redone on a grid at its edge.
 

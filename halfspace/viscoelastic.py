@@ -359,13 +359,12 @@ class _Walk:
         # the error estimate of steps collapsing toward them is grid noise
         near_fold = self.control.near_fold(rate, edge.moving and contact_edge(state.ev) > 0)
         # a step that failed on a moved grid is retried on the state's own:
-        # close to a fold the transfer's error lies along the soft mode
-        if self.stay:
-            model = state.ev.model
-        elif near_fold:
-            model = edge.model_near_fold(state.ev)
-        else:
-            model = edge.model_for_step(state.ev, t_new)
+        # close to a fold the transfer's error lies along the soft mode (a
+        # residual of 7e-3 against the smallest singular value 1.4e-2 at mu
+        # 59); a step next to one stays there too (the continuation's trace
+        # moves its points onto grids at their edges)
+        model = (state.ev.model if self.stay or near_fold
+                 else edge.model_for_step(state.ev, t_new))
         start = self.stepper.moved(state, model)
         guess, linear = self._prediction(start, model, t_new, h0_new)
         return Trial(t_new, dt, h0_new, rate, model, start, guess, linear, near_fold)
@@ -413,9 +412,11 @@ class _Walk:
                                                 self.cache))
         except NewtonFailure as exc:
             stats.n_failed_newton += 1
-            if self.control.after_failure(trial.rate):
+            moved = start is not self.state
+            if self.control.after_failure(trial.rate) or moved:
+                # smaller; at the floor, on the state's own grid first
                 stats.n_rejected += 1
-                self.stay = start is not self.state
+                self.stay = moved
                 return None
             try:
                 solved = self._at_floor(trial)
