@@ -7,7 +7,9 @@ Newton solution and the linear extrapolation of the two previous steps
 ``err > 4 tol`` is redone smaller; an accepted one sets the next step by
 the usual ``0.9 sqrt(tol / err)`` rule of a first-order error estimate
 (the estimate is ``O(dt^2)``), within [0.3, 2] (and 0.5 after a restart
-of the extrapolation: a corner or a jump).
+of the extrapolation: a corner or a jump). Steps that collapse toward a
+fold leave the estimate and double until one crosses it
+(:meth:`StepControl.near_fold`).
 """
 
 from __future__ import annotations

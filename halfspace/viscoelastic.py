@@ -5,7 +5,10 @@ creep history over the step (exponential integrator, second order:
 :mod:`halfspace.creep`), solved by damped Newton. Where that step problem
 has no nearby solution even for tiny steps (a fold of the instantaneous
 response: a genuine jump), the state is carried across by continuation
-in h0 of the same step problem to the next stable branch.
+in h0 of the same step problem to the next stable branch. On the edge
+grid in contact, steps that the error estimate collapses toward a fold
+are taken by that continuation too, doubling until one crosses the fold
+(the fold mode of :meth:`halfspace.step_control.StepControl.near_fold`).
 
 Step control: the local error is estimated by the distance between the
 Newton solution and the linear extrapolation of the two previous steps,
