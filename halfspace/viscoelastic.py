@@ -5,7 +5,10 @@ creep history over the step (exponential integrator, second order:
 :mod:`halfspace.creep`), solved by damped Newton. Where that step problem
 has no nearby solution even for tiny steps (a fold of the instantaneous
 response: a genuine jump), the state is carried across by continuation
-in h0 of the same step problem to the next stable branch.
+in h0 of the same step problem to the next stable branch. On the edge
+grid in contact, steps that the error estimate collapses toward a fold
+are taken by that continuation too, doubling until one crosses the fold
+(the fold mode of :meth:`halfspace.step_control.StepControl.near_fold`).
 
 Step control: the local error is estimated by the distance between the
 Newton solution and the linear extrapolation of the two previous steps,
@@ -55,6 +58,10 @@ log = logging.getLogger(__name__)
 #: what a drive that starts below the jump in needs
 START_HIGHER = ("the drive starts inside the range of the surface force, below the jump in: "
                 "start it higher (drive.start or the first path point)")
+#: largest change of u (z0) over a step at the floor solved by the non-monotone
+#: Newton (a larger one has jumped inside the step: it is taken by continuation),
+#: as the largest change between two points of a continuation trace
+FLOOR_DU = 0.5
 
 
 def _lagrange(ts: list[float], us: list[np.ndarray], t: float) -> np.ndarray:
@@ -114,6 +121,7 @@ class Trial:
     start: CreepState
     guess: np.ndarray
     linear: np.ndarray | None
+    near_fold: bool = False  # steps collapsed toward a fold (StepControl.near_fold)
 
 
 @dataclass(frozen=True)
@@ -202,7 +210,8 @@ class ViscoelasticStepper:
         return self.history.moved(state, model)
 
     def solve_step(self, state: CreepState, dt: float, h0: float, guess: np.ndarray,
-                   cache: FactorCache | None = None) -> tuple[CreepStep, Evaluation, dict]:
+                   cache: FactorCache | None = None,
+                   retry: bool = False) -> tuple[CreepStep, Evaluation, dict]:
         """One implicit step from ``state`` over ``dt`` to the drive ``h0``.
 
         Returns ``(step, ev, info)``: the creep step (its problem, history
@@ -211,10 +220,11 @@ class ViscoelasticStepper:
         unstable equilibrium. The slope of the force against h0 at fixed
         history is :func:`halfspace.equilibrium.force_slope` of
         ``(step.problem, ev)`` (pass ``cache.lu`` to reuse the step's factor).
+        ``retry``: the non-monotone retry of :func:`halfspace.equilibrium.newton`.
         """
         step = self.history.step(state, dt)
         ev, info = newton(step.problem, guess, h0, tol=self.newton_tol, max_iter=self.max_iter,
-                          cache=cache)
+                          cache=cache, retry=retry)
         if info["det_sign"] < 0:
             raise NewtonFailure("converged to an unstable equilibrium")
         return step, ev, info
@@ -350,12 +360,20 @@ class _Walk:
         dt = self.control.propose(rate, state.t, float(self.breaks[self.k_break]))
         t_new = state.t + dt
         h0_new = float(self.h0_of_t(t_new))
+        edge = self.stepper.edge
+        # folds are taken by continuation on the edge grid in contact, where
+        # the error estimate of steps collapsing toward them is grid noise
+        near_fold = self.control.near_fold(rate, edge.moving and contact_edge(state.ev) > 0)
         # a step that failed on a moved grid is retried on the state's own:
-        # close to a fold the transfer's error lies along the soft mode
-        model = state.ev.model if self.stay else self.stepper.edge.model_for_step(state.ev, t_new)
+        # close to a fold the transfer's error lies along the soft mode (a
+        # residual of 7e-3 against the smallest singular value 1.4e-2 at mu
+        # 59); a step next to one stays there too (the continuation's trace
+        # moves its points onto grids at their edges)
+        model = (state.ev.model if self.stay or near_fold
+                 else edge.model_for_step(state.ev, t_new))
         start = self.stepper.moved(state, model)
         guess, linear = self._prediction(start, model, t_new, h0_new)
-        return Trial(t_new, dt, h0_new, rate, model, start, guess, linear)
+        return Trial(t_new, dt, h0_new, rate, model, start, guess, linear, near_fold)
 
     def _prediction(self, start: CreepState, model: Model, t_new: float,
                     h0_new: float) -> tuple[np.ndarray, np.ndarray | None]:
@@ -383,31 +401,70 @@ class _Walk:
         state's own grid if this one had moved).
         """
         stepper, stats, start = self.stepper, self.stats, trial.start
+        if trial.near_fold:
+            # next to a fold: by continuation, which crosses the fold when the
+            # step passes it (a jump) and lands past it otherwise (a continued
+            # step), instead of Newton at fixed h0 on a nearly singular matrix
+            try:
+                solved = self._continue(trial)
+            except NewtonFailure:
+                stats.n_failed_newton += 1
+                self.control.no_fold(trial.rate)
+            else:
+                self.stay = False
+                return solved
         try:
             solved = Solved(*stepper.solve_step(start, trial.dt, trial.h0_new, trial.guess,
                                                 self.cache))
         except NewtonFailure as exc:
             stats.n_failed_newton += 1
-            if self.control.after_failure(trial.rate):
+            moved = start is not self.state
+            if self.control.after_failure(trial.rate) or moved:
+                # smaller; at the floor, on the state's own grid first
                 stats.n_rejected += 1
-                self.stay = start is not self.state
+                self.stay = moved
                 return None
             try:
-                step, ev, info, crossed = stepper._jump(start, trial.dt, trial.h0_new)
+                solved = self._at_floor(trial)
             except NewtonFailure as exc2:
                 raise SolverError(
                     f"the step problem has no stable solution ({exc}); crossing by "
                     f"continuation failed too ({exc2})",
                     t=start.t * self.si[0], h0=start.ev.h0 * self.si[1],
                 ) from None
-            self.cache.lu = None
-            if crossed:
-                stats.n_continuation_jumps += 1
-            else:
-                stats.n_continued_steps += 1
-            solved = Solved(step, ev, info, jumped=crossed, continued=not crossed)
         self.stay = False
         return solved
+
+    def _at_floor(self, trial: Trial) -> Solved:
+        """A step at the floor that Newton failed: the non-monotone Newton,
+        kept when its solution lies within ``FLOOR_DU`` of the start (no
+        jump hidden in the step), else continuation.
+
+        Next to a fold the monotone line search crawls (|F| stuck at 1e-3
+        after 60 iterations at mu 59) where full Newton steps converge to
+        round-off in 7 iterations; a step at the floor moves h0 by 1e-6 z0,
+        so a fold it converged across is located to that.
+        """
+        start = trial.start
+        try:
+            step, ev, info = self.stepper.solve_step(start, trial.dt, trial.h0_new, trial.guess,
+                                                     self.cache, retry=True)
+        except NewtonFailure:
+            pass
+        else:
+            if np.abs(ev.u - start.ev.u).max() <= FLOOR_DU:
+                return Solved(step, ev, info)
+        return self._continue(trial)
+
+    def _continue(self, trial: Trial) -> Solved:
+        """The step by continuation in h0 (:meth:`ViscoelasticStepper._jump`)."""
+        step, ev, info, crossed = self.stepper._jump(trial.start, trial.dt, trial.h0_new)
+        self.cache.lu = None
+        if crossed:
+            self.stats.n_continuation_jumps += 1
+        else:
+            self.stats.n_continued_steps += 1
+        return Solved(step, ev, info, jumped=crossed, continued=not crossed)
 
     def judge(self, trial: Trial, solved: Solved) -> tuple[float, float] | None:
         """The step's error and its target, or None when the step is rejected.
@@ -416,7 +473,8 @@ class _Walk:
         edge) or when the error exceeds what step control allows.
         """
         stats, ev, model = self.stats, solved.ev, trial.model
-        if self.stepper.edge.missed(ev, model, trial.t_new, solved.jumped):
+        # a continued step's trace has put its grid at its edge already
+        if self.stepper.edge.missed(ev, model, trial.t_new, solved.jumped or solved.continued):
             stats.n_rejected += 1
             stats.n_edge_misses += 1
             return None
