@@ -21,7 +21,7 @@ def _run(args: argparse.Namespace) -> int:
     from fit.output import write_fit
     from fit.params import NUISANCE_KEYS, parse_free
 
-    case = load_case(args.case)
+    case = load_case(args.case, optional=("drive",))  # each curve is the drive
     free = parse_free(args.free, case)
     fix = tuple(k.strip() for spec in args.fix for k in spec.split(",") if k.strip())
     for key in fix:
@@ -37,7 +37,7 @@ def _run(args: argparse.Namespace) -> int:
             raise CaseError(name, f"must be > 0; got {value}")
     check_map_arguments(args)
     if args.map:
-        return run_map_command(args, free, fix)
+        return run_map_command(args, case, free, fix)
     curves = [read_curve(p, spring_constant=args.spring_constant, speed=args.speed) for p in args.data]
     if args.approach_only:
         curves = [approach_only(c) for c in curves]

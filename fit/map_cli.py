@@ -49,15 +49,13 @@ def check_map_arguments(args: argparse.Namespace) -> None:
         raise CaseError("--shared-curves", f"must be an integer >= 1; got {args.shared_curves}")
 
 
-def run_map_command(args: argparse.Namespace, free: dict, fix: tuple[str, ...]) -> int:
-    """Run ``vecontact fit ... --map`` (module docstring); ``free`` and ``fix`` as parsed
-    by the fit command."""
+def run_map_command(args: argparse.Namespace, case, free: dict, fix: tuple[str, ...]) -> int:
+    """Run ``vecontact fit ... --map`` (module docstring); ``case``, ``free`` and ``fix`` as
+    read and parsed by the fit command."""
     from fit.map_runner import MapOptions, run_map
     from fit.maps import read_map
     from sweep.cli import executor_from_args, finish_report
-    from vecontact.case import load_case
 
-    case = load_case(args.case)
     shared = tuple(k.strip() for spec in args.shared for k in spec.split(",") if k.strip())
     maps = [read_map(p, spring_constant=args.spring_constant, sensitivity=args.sensitivity,
                      speed=args.speed) for p in args.data]

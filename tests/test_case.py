@@ -245,6 +245,18 @@ def test_required_sections(section):
     assert info.value.field == section
 
 
+def test_an_optional_section_left_out_is_the_default_case_s(tmp_path):
+    """The fit's case file may leave out [drive] (each curve is the drive); a run's may not."""
+    path = tmp_path / "fit.toml"
+    path.write_text('[geometry]\nradius = 5e-6\n[forces]\nhamaker = 1e-20\nz0 = 5e-10\n'
+                    '[material]\nE = 4e4\n')
+    case = load_case(path, optional=("drive",))
+    assert case.drive == default_case().drive and case.radius == 5e-6
+    with pytest.raises(CaseError, match="section is required") as info:
+        load_case(path)
+    assert info.value.field == "drive"
+
+
 @pytest.mark.parametrize("section", ["geometry", "forces", "material", "drive", "numerics", "fem"])
 def test_a_section_that_is_not_a_table(section):
     d = base()

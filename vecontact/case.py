@@ -339,11 +339,13 @@ def _finish_geometry(d: dict, given: set[str]) -> dict:
 
 
 def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None = None,
-              *, solver: str | None = None) -> Case:
+              *, solver: str | None = None, optional: tuple[str, ...] = ()) -> Case:
     """Read and validate a case from a TOML file (``None``: the default case).
 
     With ``solver``, also the whole-case checks of that solver
-    (:meth:`Case.check`).
+    (:meth:`Case.check`). ``optional``: required sections that the file may
+    leave out, taken then from the default case (the fit's ``drive``,
+    which each measured curve replaces).
     """
     if source is None:
         d = tomllib.loads(DEFAULT_CASE_TOML)
@@ -362,6 +364,8 @@ def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None
         except tomllib.TOMLDecodeError as exc:
             raise CaseError("", f"{path} is not valid TOML: {exc}") from None
         _profile_beside(d, path)
+        default = tomllib.loads(DEFAULT_CASE_TOML)
+        d.update({name: default[name] for name in optional if name not in d})
     case = Case.from_dict(d)
     case = case.with_overrides(overrides) if overrides else case
     return case.check(solver) if solver is not None else case
