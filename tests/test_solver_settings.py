@@ -272,3 +272,12 @@ def test_meshes_depends_on_nothing_of_the_fem():
                          env={**os.environ, "PYTHONPATH": str(ROOT)}, check=True)
     assert out.stdout.strip() == "[]"
     assert not (ROOT / "meshes" / "cli.py").exists()
+
+
+def test_every_valid_method_name_has_its_solve():
+    """``numerics.method`` is validated by the settings (which import no solver) and
+    dispatched by halfspace.solver.METHODS: the two lists are one list."""
+    from halfspace.settings import Numerics
+    from halfspace.solver import METHODS
+
+    assert tuple(METHODS) == Numerics.METHODS
