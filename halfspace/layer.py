@@ -50,6 +50,21 @@ depend on ``lambda``; only the diagonal ``L(kappa t / lambda) - 1`` does,
 so a stretched grid (:meth:`halfspace.model.Model.scaled`) costs one
 product, not a new quadrature.
 
+Stretches: that product ``N x K x (N + n_tail)`` (K ~ 3000-4000 on an
+edge-following grid) would be paid at every step of a moving grid. The
+weighted Bessel factors have low numerical rank (the band's fine nodes
+are close on the scale ``1/k``): ``J W^1/2 ~ A_l A_r`` and ``W^1/2 P ~
+B_l B_r``, ranks ~50-75 of ~400 (``W = diag(2 pi w)``). Then
+``dG = A_l (A_r diag(L - 1) B_l) B_r`` is exact in the stretch (no
+interpolation in ``lambda``) and costs ``r_A K r_B`` plus two small
+products, ~15x less. The factors come from a randomized range finder
+(fixed seed, range grown until the residual is at rounding level), truncated
+so that, with ``|L - 1| <= 1``, the bound ``e_A |B| + |A| e_B + e_A e_B``
+on the spectral norm of the error holds for every stretch and is at most
+``FACTOR_TOLERANCE |G|_2`` (``e`` the measured residuals, ``|G|_2`` a
+power-iteration lower bound); where it cannot be met the exact product is
+kept. A fixed grid (one stretch) keeps the exact product.
+
 Viscoelasticity: the layer kernel is taken to scale with the creep
 compliance exactly as the half space does, i.e. the Poisson ratio is
 constant in time (E_s(t) and the shear modulus relax in proportion).
@@ -73,7 +88,7 @@ from scipy.special import j0
 
 from halfspace.kernel import element_basis
 
-__all__ = ["FAR", "K_MAX", "LayerOperator", "transfer_minus_one"]
+__all__ = ["FACTOR_TOLERANCE", "FAR", "K_MAX", "LayerOperator", "transfer_minus_one"]
 
 #: upper end of the k integral in k t: |L - 1| < 1e-20 beyond (x^2 e^{-2x} / kappa)
 K_MAX = 28.0
@@ -90,6 +105,16 @@ N_S_GAUSS = 6
 PIECE_PHASE = 3.0
 #: quadrature points per block of the Bessel evaluation
 CHUNK = 2048
+#: bound on the factored correction's error, relative to the half-space
+#: ``|G|_2``, at every stretch (0: the exact product)
+FACTOR_TOLERANCE = 1e-10
+#: first width of the randomized range finder (doubled until the residual is
+#: below RANGE_FLOOR of the largest singular value), its seed, and the power
+#: iterations of the ``|G|_2`` estimate
+RANGE_START = 96
+RANGE_FLOOR = 1e-13
+RANGE_SEED = 0
+NORM_ITERATIONS = 8
 
 
 def transfer_minus_one(x: np.ndarray, base: str, poisson: float) -> np.ndarray:
@@ -146,6 +171,64 @@ def _k_rule(k_max: float, phase: float) -> tuple[np.ndarray, np.ndarray]:
     return k.ravel(), np.broadcast_to(w * width, k.shape).ravel()
 
 
+def _range(A: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
+                                                              np.ndarray, float]:
+    """``A = U diag(S) Vt + E``: orthonormal U, Vt, and ``|E|_F`` (a bound on ``|E|_2``).
+
+    Randomized range finder (Halko, Martinsson and Tropp 2011): the range
+    of ``A`` times a Gaussian block, widened until the measured residual
+    is at rounding level, then the SVD of the small projection.
+    """
+    width = min(RANGE_START, *A.shape)
+    while True:
+        Q = np.linalg.qr(A @ rng.standard_normal((A.shape[1], width)))[0]
+        Z = Q.T @ A
+        residual = float(np.linalg.norm(A - Q @ Z))
+        U, S, Vt = np.linalg.svd(Z, full_matrices=False)
+        if residual <= RANGE_FLOOR * S[0] or width == min(A.shape):
+            return Q @ U, S, Vt, residual
+        width = min(2 * width, *A.shape)
+
+
+def _truncation(S: np.ndarray, residual: float, budget: float) -> tuple[int, float]:
+    """Smallest rank whose error ``residual + S[rank]`` is within ``budget`` (else all)."""
+    errors = residual + np.append(S[1:], 0.0)  # error of keeping 1, 2, ... values
+    rank = int(np.argmax(errors <= budget)) + 1 if errors[-1] <= budget else len(S)
+    return rank, float(errors[rank - 1])
+
+
+def _spectral_norm_floor(G: np.ndarray) -> float:
+    """A lower bound on ``|G|_2`` (power iteration on ``G^T G`` from the ones vector)."""
+    x = np.ones(G.shape[1])
+    for _ in range(NORM_ITERATIONS):
+        x = G.T @ (G @ x)
+        x /= np.linalg.norm(x)
+    return float(np.linalg.norm(G @ x))
+
+
+def _factors(J: np.ndarray, P: np.ndarray, dw: np.ndarray, G: np.ndarray,
+             tolerance: float) -> tuple[tuple | None, float]:
+    """Low-rank factors of ``J W^1/2`` and ``W^1/2 P`` (module docstring) and the error bound.
+
+    Returns ``((A_l, A_r, B_l, B_r), bound)`` with ``bound`` the spectral
+    norm bound on the correction's error relative to ``|G|_2``, or
+    ``(None, bound)`` when the tolerance cannot be met.
+    """
+    rng = np.random.default_rng(RANGE_SEED)
+    root = np.sqrt(dw)
+    UA, SA, VA, resA = _range(J * root[None, :], rng)
+    UB, SB, VB, resB = _range(P * root[:, None], rng)
+    norm_G = _spectral_norm_floor(G)
+    norm_A, norm_B = SA[0] + resA, SB[0] + resB  # |A|_2 <= |A_r|_2 + |E|_2
+    budget = 0.5 * tolerance * norm_G
+    rA, eA = _truncation(SA, resA, budget / norm_B)
+    rB, eB = _truncation(SB, resB, budget / norm_A)
+    bound = (eA * norm_B + norm_A * eB + eA * eB) / norm_G
+    if not bound <= tolerance:
+        return None, bound
+    return (UA[:, :rA] * SA[:rA], VA[:rA], UB[:, :rB], SB[:rB, None] * VB[:rB]), bound
+
+
 @dataclass(frozen=True)
 class LayerOperator:
     """The layer correction of one reference grid, for any stretch of it.
@@ -171,6 +254,11 @@ class LayerOperator:
     P: np.ndarray  #: basis and near-tail transforms, (K, n + n_tail)
     far: np.ndarray  #: tail points with no layer response (bool, n_tail)
     scales: tuple[float, float] = (1.0, 1.0)  #: stretches covered
+    #: low-rank factors ``(A_l, A_r, B_l, B_r)`` of the weighted Bessel
+    #: factors (module docstring; None: the exact product at every stretch)
+    factors: tuple | None = None
+    #: bound on the factored correction's spectral-norm error over ``|G|_2``
+    factor_bound: float = 0.0
 
     @classmethod
     def build(cls, nodes: np.ndarray, order: int, quadratic_from: int | None,
@@ -199,22 +287,31 @@ class LayerOperator:
             sl = slice(i0, i0 + CHUNK)
             P[:, :n] += (basis[sl].T @ j0(k[:, None] * s[None, sl]).T).T
         P[:, n:][:, ~far] = j0(k[:, None] * near_s[None, :]) * (near_s * ds_tail[~far])[None, :]
-        return cls(thickness=thickness, base=base, poisson=poisson, G=G, T=T, k=k,
-                   dw=2.0 * math.pi * w, J_nodes=j0(k[None, :] * nodes[:, None]), P=P, far=far,
-                   scales=scales)
+        dw, J = 2.0 * math.pi * w, j0(k[None, :] * nodes[:, None])
+        factors, bound = None, 0.0
+        if scales[0] < scales[1] and FACTOR_TOLERANCE > 0:  # a moving grid: many stretches
+            factors, bound = _factors(J, P, dw, G, FACTOR_TOLERANCE)
+        return cls(thickness=thickness, base=base, poisson=poisson, G=G, T=T, k=k, dw=dw,
+                   J_nodes=J, P=P, far=far, scales=scales, factors=factors,
+                   factor_bound=bound if factors is not None else 0.0)
 
-    def operators(self, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    def operators(self, scale: float = 1.0, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The layer's ``(G, T)`` on the reference grid stretched by ``scale``.
 
         In the reference units (unscaled), like the half-space ``G``, ``T``:
-        ``G_layer(scale r; t) = scale G(r; t / scale)``.
+        ``G_layer(scale r; t) = scale G(r; t / scale)``. From the low-rank
+        factors where built (error within ``factor_bound |G|_2``), else, or
+        with ``exact``, the full product.
         """
         lo, hi = self.scales
         if not lo * (1 - 1e-12) <= scale <= hi * (1 + 1e-12):
             raise ValueError(f"stretch {scale:g} outside the layer operator's [{lo:g}, {hi:g}]")
-        d = self.dw * transfer_minus_one(self.k * self.thickness / scale, self.base,
-                                         self.poisson)
-        correction = (self.J_nodes * d[None, :]) @ self.P
+        minus_one = transfer_minus_one(self.k * self.thickness / scale, self.base, self.poisson)
+        if self.factors is not None and not exact:
+            A_l, A_r, B_l, B_r = self.factors
+            correction = A_l @ ((A_r * minus_one[None, :]) @ B_l) @ B_r
+        else:
+            correction = (self.J_nodes * (self.dw * minus_one)[None, :]) @ self.P
         n = self.G.shape[0]
         G = self.G + correction[:, :n]
         T = self.T + correction[:, n:]
