@@ -248,7 +248,7 @@ class LayerOperator:
     poisson: float
     G: np.ndarray  #: half-space operators of the reference nodes
     T: np.ndarray
-    k: np.ndarray  #: k rule (reference units)
+    k: np.ndarray  #: k rule (reference units, ascending)
     dw: np.ndarray  #: its weights, times 2 pi
     J_nodes: np.ndarray  #: J0(k r_i), (n, K)
     P: np.ndarray  #: basis and near-tail transforms, (K, n + n_tail)
@@ -306,10 +306,13 @@ class LayerOperator:
         lo, hi = self.scales
         if not lo * (1 - 1e-12) <= scale <= hi * (1 + 1e-12):
             raise ValueError(f"stretch {scale:g} outside the layer operator's [{lo:g}, {hi:g}]")
-        minus_one = transfer_minus_one(self.k * self.thickness / scale, self.base, self.poisson)
+        x = self.k * self.thickness / scale
+        minus_one = transfer_minus_one(x, self.base, self.poisson)
         if self.factors is not None and not exact:
             A_l, A_r, B_l, B_r = self.factors
-            correction = A_l @ ((A_r * minus_one[None, :]) @ B_l) @ B_r
+            # k beyond K_MAX t / scale (|L - 1| < 1e-20) contributes nothing
+            m = int(np.searchsorted(x, K_MAX, side="right"))
+            correction = A_l @ (((A_r[:, :m] * minus_one[None, :m]) @ B_l[:m]) @ B_r)
         else:
             correction = (self.J_nodes * (self.dw * minus_one)[None, :]) @ self.P
         n = self.G.shape[0]
