@@ -230,6 +230,40 @@ def _factors(J: np.ndarray, P: np.ndarray, dw: np.ndarray, G: np.ndarray,
 
 
 @dataclass(frozen=True)
+class _Block:
+    """One block of columns of the correction: ``J diag(dw (L - 1)) P`` on its own k rule."""
+
+    k: np.ndarray  #: k rule (reference units, ascending)
+    dw: np.ndarray  #: its weights, times 2 pi
+    J: np.ndarray  #: J0(k r_i), (n, K)
+    P: np.ndarray  #: transforms of the block's columns, (K, m)
+    #: low-rank factors ``(A_l, A_r, B_l, B_r)`` of ``J W^1/2`` and ``W^1/2 P``
+    #: (module docstring; None: the exact product at every stretch)
+    factors: tuple | None = None
+    bound: float = 0.0  #: bound on the factored block's error over ``|G|_2``
+
+    @classmethod
+    def of(cls, k: np.ndarray, w: np.ndarray, nodes: np.ndarray, P: np.ndarray, G: np.ndarray,
+           tolerance: float) -> _Block:
+        """The block, with factors when ``tolerance > 0`` and they meet it."""
+        dw, J = 2.0 * math.pi * w, j0(k[None, :] * nodes[:, None])
+        factors, bound = _factors(J, P, dw, G, tolerance) if tolerance > 0 else (None, 0.0)
+        return cls(k=k, dw=dw, J=J, P=P, factors=factors,
+                   bound=bound if factors is not None else 0.0)
+
+    def correction(self, t: float, base: str, poisson: float, exact: bool) -> np.ndarray:
+        """The block of the correction for the layer thickness ``t`` (reference units)."""
+        x = self.k * t
+        minus_one = transfer_minus_one(x, base, poisson)
+        if self.factors is None or exact:
+            return (self.J * (self.dw * minus_one)[None, :]) @ self.P
+        A_l, A_r, B_l, B_r = self.factors
+        # k beyond K_MAX / t (|L - 1| < 1e-20) contributes nothing
+        m = int(np.searchsorted(x, K_MAX, side="right"))
+        return A_l @ (((A_r[:, :m] * minus_one[None, :m]) @ B_l[:m]) @ B_r)
+
+
+@dataclass(frozen=True)
 class LayerOperator:
     """The layer correction of one reference grid, for any stretch of it.
 
@@ -240,7 +274,9 @@ class LayerOperator:
     the layer's ``G``, ``T`` for the grid stretched by ``scale`` (in the
     reference units, to be multiplied by ``scale`` as the half-space ones
     are), for stretches within ``scales`` (the k rule and the far tail are
-    sized for them).
+    sized for them). The node columns and the near-tail columns have each
+    their k rule: the phases ``k (r + s)`` of the nodes reach ``2 k r_max``,
+    those of the near tail ``k (r_max + s)``, several times more.
     """
 
     thickness: float  #: t, in the unit of the reference nodes
@@ -248,17 +284,15 @@ class LayerOperator:
     poisson: float
     G: np.ndarray  #: half-space operators of the reference nodes
     T: np.ndarray
-    k: np.ndarray  #: k rule (reference units, ascending)
-    dw: np.ndarray  #: its weights, times 2 pi
-    J_nodes: np.ndarray  #: J0(k r_i), (n, K)
-    P: np.ndarray  #: basis and near-tail transforms, (K, n + n_tail)
+    nodes_block: _Block  #: the correction of G
+    tail_block: _Block | None  #: of the near tail's columns of T (None: no near tail)
     far: np.ndarray  #: tail points with no layer response (bool, n_tail)
     scales: tuple[float, float] = (1.0, 1.0)  #: stretches covered
-    #: low-rank factors ``(A_l, A_r, B_l, B_r)`` of the weighted Bessel
-    #: factors (module docstring; None: the exact product at every stretch)
-    factors: tuple | None = None
-    #: bound on the factored correction's spectral-norm error over ``|G|_2``
-    factor_bound: float = 0.0
+
+    @property
+    def factor_bound(self) -> float:
+        """Bound on the factored correction's spectral-norm error over ``|G|_2`` (0: exact)."""
+        return sum(b.bound for b in (self.nodes_block, self.tail_block) if b is not None)
 
     @classmethod
     def build(cls, nodes: np.ndarray, order: int, quadratic_from: int | None,
@@ -270,30 +304,32 @@ class LayerOperator:
         ``ds_tail`` are the tail quadrature's ``ds`` (without ``2 pi s``);
         ``scales``: the smallest and largest stretch the grid will be used
         at (the thinnest relative layer ``t / scale`` sets the k range, the
-        thickest the far tail).
+        thickest the far tail). A moving grid (``scales`` a range) gets
+        low-rank factors, each block within half of ``FACTOR_TOLERANCE``.
         """
         r_max = nodes[-1]
         far = s_tail > r_max + FAR * thickness / scales[0]
         near_s = s_tail[~far]
-        s_top = max(r_max, float(near_s.max()) if len(near_s) else r_max)
-        k, w = _k_rule(K_MAX * scales[1] / thickness, r_max + s_top)
+        k_max = K_MAX * scales[1] / thickness
+        tolerance = 0.5 * FACTOR_TOLERANCE if scales[0] < scales[1] else 0.0
+        k, w = _k_rule(k_max, 2.0 * r_max)
         s, local, index = _basis_points(nodes, order, quadratic_from, float(k[-1]))
         n = len(nodes)
         # the basis as a sparse (points, nodes) matrix: P = J0(k s) @ basis
         basis = csr_matrix((local.ravel(), (np.repeat(np.arange(len(s)), 3), index.ravel())),
                            shape=(len(s), n))
-        P = np.zeros((len(k), n + len(s_tail)))
+        P = np.zeros((len(k), n))
         for i0 in range(0, len(s), CHUNK):  # chunks bound the (K, chunk) Bessel block
             sl = slice(i0, i0 + CHUNK)
-            P[:, :n] += (basis[sl].T @ j0(k[:, None] * s[None, sl]).T).T
-        P[:, n:][:, ~far] = j0(k[:, None] * near_s[None, :]) * (near_s * ds_tail[~far])[None, :]
-        dw, J = 2.0 * math.pi * w, j0(k[None, :] * nodes[:, None])
-        factors, bound = None, 0.0
-        if scales[0] < scales[1] and FACTOR_TOLERANCE > 0:  # a moving grid: many stretches
-            factors, bound = _factors(J, P, dw, G, FACTOR_TOLERANCE)
-        return cls(thickness=thickness, base=base, poisson=poisson, G=G, T=T, k=k, dw=dw,
-                   J_nodes=J, P=P, far=far, scales=scales, factors=factors,
-                   factor_bound=bound if factors is not None else 0.0)
+            P += (basis[sl].T @ j0(k[:, None] * s[None, sl]).T).T
+        nodes_block = _Block.of(k, w, nodes, P, G, tolerance)
+        tail_block = None
+        if len(near_s):
+            k, w = _k_rule(k_max, r_max + max(r_max, float(near_s.max())))
+            P = j0(k[:, None] * near_s[None, :]) * (near_s * ds_tail[~far])[None, :]
+            tail_block = _Block.of(k, w, nodes, P, G, tolerance)
+        return cls(thickness=thickness, base=base, poisson=poisson, G=G, T=T,
+                   nodes_block=nodes_block, tail_block=tail_block, far=far, scales=scales)
 
     def operators(self, scale: float = 1.0, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The layer's ``(G, T)`` on the reference grid stretched by ``scale``.
@@ -301,22 +337,15 @@ class LayerOperator:
         In the reference units (unscaled), like the half-space ``G``, ``T``:
         ``G_layer(scale r; t) = scale G(r; t / scale)``. From the low-rank
         factors where built (error within ``factor_bound |G|_2``), else, or
-        with ``exact``, the full product.
+        with ``exact``, the full products.
         """
         lo, hi = self.scales
         if not lo * (1 - 1e-12) <= scale <= hi * (1 + 1e-12):
             raise ValueError(f"stretch {scale:g} outside the layer operator's [{lo:g}, {hi:g}]")
-        x = self.k * self.thickness / scale
-        minus_one = transfer_minus_one(x, self.base, self.poisson)
-        if self.factors is not None and not exact:
-            A_l, A_r, B_l, B_r = self.factors
-            # k beyond K_MAX t / scale (|L - 1| < 1e-20) contributes nothing
-            m = int(np.searchsorted(x, K_MAX, side="right"))
-            correction = A_l @ (((A_r[:, :m] * minus_one[None, :m]) @ B_l[:m]) @ B_r)
-        else:
-            correction = (self.J_nodes * (self.dw * minus_one)[None, :]) @ self.P
-        n = self.G.shape[0]
-        G = self.G + correction[:, :n]
-        T = self.T + correction[:, n:]
+        t = self.thickness / scale
+        G = self.G + self.nodes_block.correction(t, self.base, self.poisson, exact)
+        T = self.T.copy()
+        if self.tail_block is not None:
+            T[:, ~self.far] += self.tail_block.correction(t, self.base, self.poisson, exact)
         T[:, self.far] = 0.0  # far tail: the correction is -g, no response left
         return G, T

@@ -33,9 +33,10 @@ def _operator(base, poisson, scales):
 def test_factored_operator_is_the_exact_one_at_every_stretch(base, poisson):
     """``|[dG, dT]_factored - exact|_2`` within the stated bound, itself within the tolerance."""
     op = _operator(base, poisson, STRETCHES)
-    A_l, _, _, B_r = op.factors
+    A_l, A_r, _, B_r = op.nodes_block.factors
     assert A_l.shape[1] < A_l.shape[0] and B_r.shape[0] < B_r.shape[1]  # a true compression
-    assert op.factor_bound <= layer.FACTOR_TOLERANCE
+    assert op.tail_block.factors[1].shape[0] < op.tail_block.J.shape[0]
+    assert 0 < op.factor_bound <= layer.FACTOR_TOLERANCE
     norm_G = np.linalg.norm(op.G, 2)
     lo, hi = STRETCHES
     for scale in np.exp(np.linspace(np.log(lo), np.log(hi), 6)):
@@ -52,7 +53,8 @@ def test_factored_operator_is_the_exact_one_at_every_stretch(base, poisson):
 def test_fixed_grid_keeps_the_exact_product():
     """One stretch: no factors, the operator of the full product bit for bit."""
     op = _operator("bonded", 0.3, (1.0, 1.0))
-    assert op.factors is None and op.factor_bound == 0.0
+    assert op.nodes_block.factors is None and op.tail_block.factors is None
+    assert op.factor_bound == 0.0
     for a, b in zip(op.operators(1.0), op.operators(1.0, exact=True), strict=True):
         assert np.array_equal(a, b)
 
