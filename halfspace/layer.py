@@ -36,7 +36,9 @@ half-space part keeps its analytic product integration
 ``dG = 2 pi J diag(w (L - 1)) P`` with ``J_ik = J0(k r_i)`` and the
 basis transforms ``P_kj = int phi_j(s) J0(k s) s ds`` (Gauss on every
 interval); the k integral is Gauss-Legendre on panels short against the
-oscillation of ``J0(k r) J0(k s)``, up to ``kt = K_MAX``.
+oscillation of ``J0(k r) J0(k s)``, up to ``kt = K_MAX``: for the node
+columns the phases reach ``2 k r_max``, for the near tail's columns
+``k (r_max + s)``, several times more, so each has its own panels.
 
 Tail pressure beyond the grid: the layer's response to a ring load
 decays exponentially beyond a few ``t`` (``L(x)/x`` is analytic and even
@@ -50,20 +52,20 @@ depend on ``lambda``; only the diagonal ``L(kappa t / lambda) - 1`` does,
 so a stretched grid (:meth:`halfspace.model.Model.scaled`) costs one
 product, not a new quadrature.
 
-Stretches: that product ``N x K x (N + n_tail)`` (K ~ 3000-4000 on an
-edge-following grid) would be paid at every step of a moving grid. The
-weighted Bessel factors have low numerical rank (the band's fine nodes
-are close on the scale ``1/k``): ``J W^1/2 ~ A_l A_r`` and ``W^1/2 P ~
-B_l B_r``, ranks ~50-75 of ~400 (``W = diag(2 pi w)``). Then
+Stretches: that product would be paid at every step of a moving grid.
+The weighted Bessel factors have low numerical rank (the band's fine
+nodes are close on the scale ``1/k``): ``J W^1/2 ~ A_l A_r`` and ``W^1/2 P
+~ B_l B_r``, ranks ~50-55 of ~400 (``W = diag(2 pi w)``; for each block
+of columns). Then
 ``dG = A_l (A_r diag(L - 1) B_l) B_r`` is exact in the stretch (no
 interpolation in ``lambda``) and costs ``r_A K r_B`` plus two small
-products, ~15x less. The factors come from a randomized range finder
+products, ~8x less. The factors come from a randomized range finder
 (fixed seed, range grown until the residual is at rounding level), truncated
 so that, with ``|L - 1| <= 1``, the bound ``e_A |B| + |A| e_B + e_A e_B``
 on the spectral norm of the error holds for every stretch and is at most
-``FACTOR_TOLERANCE |G|_2`` (``e`` the measured residuals, ``|G|_2`` a
-power-iteration lower bound); where it cannot be met the exact product is
-kept. A fixed grid (one stretch) keeps the exact product.
+``FACTOR_TOLERANCE / 2 |G|_2`` for each block (``e`` the measured
+residuals, ``|G|_2`` a power-iteration lower bound); where it cannot be
+met the exact product is kept. A fixed grid (one stretch) keeps the exact product.
 
 Viscoelasticity: the layer kernel is taken to scale with the creep
 compliance exactly as the half space does, i.e. the Poisson ratio is
