@@ -197,7 +197,8 @@ class Model:
         """The same grid stretched by ``factor`` (radii x factor), operators shared.
 
         A layer's operators depend on ``t / kernel_scale``: they are
-        recomputed from the reference Bessel factors (one product).
+        recomputed from the reference Bessel factors (on a moving grid from
+        their low-rank factors, :mod:`halfspace.layer`).
         """
         scale = self.kernel_scale * factor
         G, T, GT = self.G, self.T_tail, self.GT
