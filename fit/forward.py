@@ -192,10 +192,17 @@ def frozen_grid(case: Case, drive: Drive, h0_offset: float, *,
     The run uses the automatic grid for ``case`` on this drive; the
     overrides set ``dr`` = ``grid_coarsening`` x its finest spacing, its
     extent ``r_max`` and its pressure order, unless the case sets them.
+    Where the automatic grid is the one that follows the contact edge (a
+    large Tabor parameter: a fixed fine zone would have to cover wherever
+    the edge goes), that choice is what is frozen: a ``dr`` would turn the
+    automatic switch off and put the runs on a graded grid that cannot
+    carry their jumps.
     """
     if case.numerics.dr is not None or case.numerics.grid != "graded":
         return {}
     settings = _solve_path(case, drive, h0_offset, coarse=True)[0].settings
+    if settings.get("grid") == "edge":
+        return {"numerics.grid": "edge"}
     return {
         "numerics.dr": grid_coarsening * settings["dr_min_m"],
         "numerics.r_max": case.numerics.r_max or settings["r_max_m"],

@@ -77,3 +77,27 @@ def test_a_batch_past_the_deadline_is_not_waited_for(monkeypatch):
     alive = [p for p in psutil.Process().children(recursive=True) if p.is_running()
              and p.status() != psutil.STATUS_ZOMBIE]
     assert not alive, alive
+
+
+def test_the_frozen_grid_keeps_the_edge_grid_the_solver_chose(monkeypatch):
+    """At a large Tabor parameter the solver's automatic grid follows the contact edge;
+    a frozen ``dr`` would switch that off (a graded grid that cannot carry the jumps),
+    so the frozen grid is the choice of the edge grid itself."""
+    import types
+
+    import fit.forward
+    from fit.forward import Drive, frozen_grid
+    from halfspace.grids import uses_edge_grid
+
+    case = default_case().with_overrides({"material.E_inf": 1e7, "material.E_0": 1e8})
+    assert uses_edge_grid(case) and not uses_edge_grid(case.with_overrides({"numerics.dr": 1e-10}))
+    drive = Drive(np.array([0.0, 12e-3, 24e-3]), np.array([10e-9, -2e-9, 10e-9]))
+    edge = {"grid": "edge", "dr_min_m": 2e-11, "r_max_m": 3e-6, "pressure_order": 1}
+    monkeypatch.setattr(fit.forward, "_solve_path",
+                        lambda *a, **k: (types.SimpleNamespace(settings=edge), 0.0))
+    assert frozen_grid(case, drive, 0.0) == {"numerics.grid": "edge"}
+    graded = {"dr_min_m": 2e-11, "r_max_m": 3e-6, "pressure_order": 2}
+    monkeypatch.setattr(fit.forward, "_solve_path",
+                        lambda *a, **k: (types.SimpleNamespace(settings=graded), 0.0))
+    assert frozen_grid(case, drive, 0.0) == {"numerics.dr": 4e-11, "numerics.r_max": 3e-6,
+                                             "numerics.pressure_order": 2}
