@@ -342,10 +342,12 @@ class ForwardRunner:
         """End the pool; ``kill``: terminate the workers' running tasks too (an
         interrupted fit must not leave processes behind)."""
         if self._pool is not None:
-            if kill:
-                for proc in list(getattr(self._pool, "_processes", {}).values()):
-                    proc.terminate()
+            procs = list(getattr(self._pool, "_processes", {}).values()) if kill else []
+            for proc in procs:
+                proc.terminate()
             self._pool.shutdown(wait=not kill, cancel_futures=True)
+            for proc in procs:  # gone when this returns
+                proc.join(timeout=10)
             self._pool = None
 
     def __enter__(self) -> ForwardRunner:

@@ -109,6 +109,17 @@ class Outcome:
     warnings: tuple[str, ...] = ()
 
 
+#: the failures a record names by their documented kind (a solver's subclass of one, such as
+#: a start with no relaxed state, is recorded as that kind; its message says which)
+ERROR_KINDS = ("CaseError", "SolverError")
+
+
+def error_category(exc: BaseException) -> str:
+    """``error_type`` of a failure: its documented kind, else its class name."""
+    return next((c.__name__ for c in type(exc).__mro__ if c.__name__ in ERROR_KINDS),
+                type(exc).__name__)
+
+
 def _now() -> str:
     return datetime.datetime.now(datetime.UTC).isoformat(timespec="milliseconds")
 
@@ -137,7 +148,7 @@ def run_point(task: Task) -> Outcome:
         tb = None if isinstance(exc, CaseError | SolverError) else traceback.format_exc(limit=-8)
         log.info("case %s failed: %s: %s", task.key, type(exc).__name__, exc)
         return Outcome(
-            status="failed", error_type=type(exc).__name__, error=str(exc) or repr(exc), traceback=tb,
+            status="failed", error_type=error_category(exc), error=str(exc) or repr(exc), traceback=tb,
             warnings=_distinct(caught), **spent(), **common,
         )
     return Outcome(
@@ -266,7 +277,7 @@ class ProcessExecutor:
                         log.warning("a worker died while running case %s; trying it again", task.key)
                         queue.appendleft(task)
                 else:  # e.g. a result that cannot be sent back
-                    yield Outcome(key=task.key, status="failed", error_type=type(exc).__name__,
+                    yield Outcome(key=task.key, status="failed", error_type=error_category(exc),
                                   error=str(exc) or repr(exc), finished_at=_now())
             if broken:
                 self._pool.shutdown(wait=False, cancel_futures=True)

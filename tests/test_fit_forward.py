@@ -68,14 +68,15 @@ def test_a_batch_past_the_deadline_is_not_waited_for(monkeypatch):
     import fit.forward
 
     monkeypatch.setattr(fit.forward, "_task", _slow_task)
+    before = {p.pid for p in psutil.Process().children(recursive=True)}  # other tests' helpers
     started = time.perf_counter()
     runner = ForwardRunner(2, deadline=started + 0.5)
     with pytest.raises(FitStopped) as stop:
         runner.run([(None, None, 0.0, None)] * 2)
     assert stop.value.reason == "time limit"
     assert time.perf_counter() - started < 20  # not the 60 s of the runs
-    alive = [p for p in psutil.Process().children(recursive=True) if p.is_running()
-             and p.status() != psutil.STATUS_ZOMBIE]
+    alive = [p for p in psutil.Process().children(recursive=True) if p.pid not in before
+             and p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
     assert not alive, alive
 
 
