@@ -94,19 +94,28 @@ def _figure(study: Study):
     return fig
 
 
-def _plot_finite_size(ax, study: Study) -> None:
-    x = study.column("a_over_Rs")
-    for key, label in PLOTTED:
+def _plot_errors_and_laws(ax, study: Study, x: np.ndarray, curves, fit_key, x_range,
+                          law: str) -> None:
+    """|column| (%) of each (column, label) of ``curves`` against ``x``, log-log, with its
+    fitted power law ``100 C x^k`` (``study.fits[fit_key(column)]``) drawn over
+    ``x_range(ok, fit)``; ``law``: its legend, formatted with the exponent ``k``."""
+    for key, label in curves:
         y = np.abs(study.column(key)) * 100
         ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
         if not ok.any():
             continue
         (line,) = ax.loglog(x[ok], y[ok], "o", label=label)
-        fit = study.fits.get(key)
+        fit = study.fits.get(fit_key(key))
         if fit:
-            xs = np.geomspace(x[ok].min(), x[ok].max(), 50)
+            xs = np.geomspace(*x_range(ok, fit), 50)
             ax.loglog(xs, 100 * fit["prefactor"] * xs ** fit["exponent"], "-",
-                      color=line.get_color(), lw=1, label=f"fit ~ (a/R_s)^{fit['exponent']:.2f}")
+                      color=line.get_color(), lw=1, label=law.format(k=fit["exponent"]))
+
+
+def _plot_finite_size(ax, study: Study) -> None:
+    x = study.column("a_over_Rs")
+    _plot_errors_and_laws(ax, study, x, PLOTTED, lambda key: key,
+                          lambda ok, fit: (x[ok].min(), x[ok].max()), "fit ~ (a/R_s)^{k:.2f}")
     ax.set_xlabel("contact radius / sphere radius  a / R_s")
     ax.set_ylabel("|half-space - FEM| (%)")
 
@@ -160,18 +169,12 @@ def _thickness_figure(study: Study):
     fig, axes = new_figure(figsize=(13.0, 4.6), dpi=110, ncols=2)
     for ax, x_name, x_label in ((axes[0], "chi", "chi = sqrt(R delta) / t"),
                                 (axes[1], "a_over_t", "contact radius / thickness  a / t")):
-        x = study.column(x_name)
-        for key, label in THICKNESS_PLOTTED:
-            y = np.abs(study.column(key)) * 100
-            ok = np.isfinite(x) & np.isfinite(y) & (y > 0)
-            if not ok.any():
-                continue
-            (line,) = ax.loglog(x[ok], y[ok], "o", label=label)
-            fit = study.fits.get(key if x_name == "chi" else f"{key} vs a/t")
-            if fit:
-                xs = np.geomspace(x[ok].min(), x[ok & (study.column("chi") <= fit["chi_max"])].max(), 50)
-                ax.loglog(xs, 100 * fit["prefactor"] * xs ** fit["exponent"], "-",
-                          color=line.get_color(), lw=1, label=f"fit ~ x^{fit['exponent']:.2f}")
+        x, chi = study.column(x_name), study.column("chi")
+        _plot_errors_and_laws(
+            ax, study, x, THICKNESS_PLOTTED,
+            lambda key, x_name=x_name: key if x_name == "chi" else f"{key} vs a/t",
+            lambda ok, fit, x=x, chi=chi: (x[ok].min(), x[ok & (chi <= fit["chi_max"])].max()),
+            "fit ~ x^{k:.2f}")
         for key, label, style in (("dimitriadis_apparent_E", "Dimitriadis 2002 (same fit)", "k--"),
                                   ("garcia_apparent_E", "Garcia & Garcia 2018 (same fit)", "k:")):
             y = np.abs(study.column(key)) * 100
