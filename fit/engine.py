@@ -221,9 +221,8 @@ class _Problem:
     """Residual and Jacobian of the joint fit (caches the last model runs)."""
 
     def __init__(self, case: Case, curves: list[Curve], free: list[Free], settings: FitSettings,
-                 runner: ForwardRunner, *, deadline: float | None = None):
+                 runner: ForwardRunner):
         self.curves, self.free, self.settings, self.runner = curves, free, settings, runner
-        self.deadline = deadline  # time.perf_counter() after which the fit stops
         self.best: np.ndarray | None = None  # the point of the lowest cost so far
         self.best_cost, self.best_models = math.inf, None
         self.bins = [bin_curve(c, settings.n_bins) for c in curves]  # the overlays; the residual's
@@ -283,14 +282,12 @@ class _Problem:
     def models(self, x: np.ndarray) -> list[np.ndarray]:
         """Model forces of every curve at ``x`` (NaN where the solver failed).
 
-        Raises :class:`FitStopped` past the deadline (before running).
+        Raises :class:`FitStopped` past the runner's deadline.
         """
         # the linear nuisance parameters do not change the model: the key is the rest of x
         key = np.asarray(x, float)[self.nonlinear].tobytes()
         if self.best is not None and key == self.best[self.nonlinear].tobytes():
             return self.best_models
-        if key not in self._cache and self.deadline is not None and time.perf_counter() > self.deadline:
-            raise FitStopped("time limit")
         if key not in self._cache:
             if len(self._cache) > 8:
                 self._cache.clear()
@@ -346,8 +343,6 @@ class _Problem:
         return self._jac_cache[key].copy()
 
     def _jacobian(self, x: np.ndarray) -> np.ndarray:
-        if self.deadline is not None and time.perf_counter() > self.deadline:
-            raise FitStopped("time limit")
         r0 = self.residual(x)
         jac = np.zeros((len(r0), len(x)))
         sizes = np.cumsum([0] + [len(b.force) for b in self.points])
@@ -794,7 +789,7 @@ def fit_curves(case: Case, curves: list[Curve], free: dict[str, tuple[float, flo
     with ForwardRunner(settings.workers, coarse=settings.coarse,
                        time_limit=settings.run_time_limit, deadline=deadline) as runner:
         runner.on_run = progress
-        problem = _Problem(case, curves, params, settings, runner, deadline=deadline)
+        problem = _Problem(case, curves, params, settings, runner)
         lo = np.array([f.x_bounds[0] for f in params])
         hi = np.array([f.x_bounds[1] for f in params])
         # scipy's xtol is relative to |x| (~10-50 for ln-parameters): 1e-4 stops at steps of

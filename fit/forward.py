@@ -296,9 +296,10 @@ class ForwardRunner:
     workers
         Processes (default: at most 2, and not more than the CPUs).
     deadline
-        ``time.perf_counter()`` after which a batch is not waited for: its
-        running tasks are terminated and :class:`FitStopped` ("time limit")
-        is raised (in one process: checked between runs).
+        ``time.perf_counter()`` of the fit's ``--max-time``, the one place it
+        is kept: past it no batch starts, a batch still running is not
+        waited for (its tasks are terminated) and :class:`FitStopped` ("time
+        limit") is raised (in one process: checked before each run).
     """
 
     def __init__(self, workers: int | None = None, *, coarse: bool = True,
@@ -321,6 +322,7 @@ class ForwardRunner:
                 self._check_deadline()
                 out.append(_task(t))
         else:
+            self._check_deadline()  # past it: no batch is started
             futures = [self._pool.submit(_task, t) for t in tasks]
             timeout = None if self.deadline is None else max(0.0, self.deadline - time.perf_counter())
             done, waiting = wait(futures, timeout=timeout)
