@@ -111,12 +111,12 @@ class Outcome:
 
 #: the failures a record names by their documented kind (a solver's subclass of one, such as
 #: a start with no relaxed state, is recorded as that kind; its message says which)
-ERROR_KINDS = ("CaseError", "SolverError")
+ERROR_KINDS = (CaseError, SolverError)
 
 
 def error_category(exc: BaseException) -> str:
     """``error_type`` of a failure: its documented kind, else its class name."""
-    return next((c.__name__ for c in type(exc).__mro__ if c.__name__ in ERROR_KINDS),
+    return next((kind.__name__ for kind in ERROR_KINDS if isinstance(exc, kind)),
                 type(exc).__name__)
 
 

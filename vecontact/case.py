@@ -364,8 +364,10 @@ def load_case(source: str | Path | None = None, overrides: dict[str, Any] | None
         except tomllib.TOMLDecodeError as exc:
             raise CaseError("", f"{path} is not valid TOML: {exc}") from None
         _profile_beside(d, path)
-        default = tomllib.loads(DEFAULT_CASE_TOML)
-        d.update({name: default[name] for name in optional if name not in d})
+        missing = [name for name in optional if name not in d]
+        if missing:
+            default = tomllib.loads(DEFAULT_CASE_TOML)
+            d.update({name: default[name] for name in missing})
     case = Case.from_dict(d)
     case = case.with_overrides(overrides) if overrides else case
     return case.check(solver) if solver is not None else case
