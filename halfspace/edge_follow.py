@@ -26,7 +26,7 @@ from halfspace.edge_grid import (
     jkr_like_guess,
     predict_edge,
 )
-from halfspace.edge_path import land_pinned, trace_in_radius
+from halfspace.edge_path import PinnedLU, land_pinned, pinned_at_h0, trace_in_radius
 from halfspace.equilibrium import Evaluation, StepProblem, newton
 from halfspace.model import Model, jkr_contact_radius
 from vecontact.errors import NewtonFailure
@@ -59,6 +59,8 @@ class EdgeFollower:
         self.recent: list[tuple[float, float]] = []
         self.hint: list[tuple[float, float]] = []
         self.misses = 0
+        #: the pinned solves' factorization, reused from step to step
+        self.pinned_lu = PinnedLU()
 
     def frame_width(self, model: Model) -> float:
         """Width (ell) over which the step's frame follows the edge outward.
@@ -150,8 +152,28 @@ class EdgeFollower:
                                  max_iter=self.max_iter)
         landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0_next, tol=tol,
                              max_iter=self.max_iter)
-        return newton(problem.moved(landed.model), landed.u, h0_next, tol=tol,
-                      max_iter=self.max_iter)
+        try:
+            ev, info = newton(problem.moved(landed.model), landed.u, h0_next, tol=tol,
+                              max_iter=self.max_iter)
+        except NewtonFailure:
+            info = None
+        if info is None or info["det_sign"] < 0:
+            return self.pinned(problem.moved(landed.model), landed, h0_next, contact_edge(landed))
+        return ev, info
+
+    def pinned(self, problem: StepProblem, guess: Evaluation, h0: float, a0: float,
+               known: tuple[Evaluation, ...] = ()):
+        """The stable equilibrium at ``h0`` of a contact on the edge grid, by
+        pinned solves (:func:`halfspace.edge_path.pinned_at_h0`) from the
+        contact radius ``a0`` (ell), guessed from the ``known`` pinned states
+        of the last steps or else from ``guess``: where Newton at fixed h0 fails on a
+        large soft contact, or lands on a state that its near-null edge
+        mode calls unstable. Returns ``(ev, info)`` as Newton does, with
+        ``pinned = True`` in the info (stable by the pinned test)."""
+        ev = pinned_at_h0(problem, self.grid, guess, a0, h0, tol=self.newton_tol,
+                          max_iter=self.max_iter, cache=self.pinned_lu, known=known)
+        return ev, {"iterations": 0, "residual": float(np.abs(ev.residual).max()),
+                    "det_sign": 1, "pinned": True}
 
     def relaxed_in_contact(self, h0: float, compliance: float) -> Evaluation:
         """The relaxed equilibrium at ``h0`` for a drive that starts in contact.

@@ -48,7 +48,8 @@ PREDICTOR_POINTS = 3
 #: on the unstable branch, h0 may change this many times ``dh0_max`` per point
 UNSTABLE_DH0_FACTOR = 8.0
 
-__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "trace_in_radius"]
+__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "is_pinned",
+           "pinned_at_h0", "trace_in_radius"]
 
 
 def _lagrange_weights(nodes: list[float], x: float) -> list[float]:
@@ -111,6 +112,8 @@ def _pinned_newton(problem: StepProblem, k: int, u: np.ndarray, h0: float, *, to
     lu = cache.usable(problem, k)
     fresh = lu is None
     previous = None
+    if not np.all(h0 + problem.model.undeformed_all[:len(u)] - u > 0):
+        raise NewtonFailure("the guess of a pinned solve closes the gap")
     ev = problem.evaluate(u, h0)
     for it in range(1, max_iter + 1):
         rhs = np.append(ev.residual, h0 + rk2 - u[k] - EDGE_GAP)
@@ -264,7 +267,11 @@ class _Segment:
         self.solved = [(contact_edge_of(ev), ev) for ev in (a, b, *extra)]
 
     def solve(self, w: float) -> Evaluation:
-        edge = self.ea + w * (self.eb - self.ea)
+        """The pinned state at the fraction ``w`` of the segment."""
+        return self.solve_at(self.ea + w * (self.eb - self.ea))
+
+    def solve_at(self, edge: float) -> Evaluation:
+        """The pinned state with the contact edge at ``edge`` (ell)."""
         model = self.grid.at_edge(edge)
         rho = model.r / edge
         near = []
@@ -351,3 +358,67 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
                 lo = (lo[0], lo[1] / 2)
             side = 1
     raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0 between the points")
+
+
+def is_pinned(ev: Evaluation, k: int) -> bool:
+    """Whether ``ev`` has its contact edge on node ``k`` (a pinned state)."""
+    return abs(float(ev.gap[k]) - EDGE_GAP) < 1e-3
+
+
+def pinned_at_h0(problem: StepProblem, grid: MovingGrid, guess: Evaluation, a0: float, h0: float,
+                 *, tol: float, max_iter: int, cache: PinnedLU | None = None,
+                 known: tuple[Evaluation, ...] = (), h0_tol: float | None = None,
+                 max_solves: int = 30) -> Evaluation:
+    """The stable pinned equilibrium at drive ``h0``, its contact radius sought from ``a0``.
+
+    For a large soft contact Newton at fixed h0 is ill conditioned: the
+    edge position is a near-null mode of the drive-controlled Jacobian
+    (its restoring stiffness is ~x_edge/a of the local one), and the sign
+    of that mode's eigenvalue is the discretization's, not the physics'
+    (measured at Tabor 59: -5e-4 against 0.7 for the next mode on a state
+    whose h0 falls by 20 z0 per ell of contact radius). Pinned solves are
+    well conditioned: the contact radius with ``h0(a) = h0`` is found by the
+    secant method on pinned solves (the first at ``a0``, then a probe one
+    fine spacing toward the target), and the state is stable when h0 falls
+    as ``a`` grows between the last two solves. Converged when h0 is within
+    ``h0_tol`` (default ``tol``, z0) of the target.
+
+    Guesses: the quadratic in the contact radius (stretched frame) through
+    the nearest solved states, among them ``known`` pinned states of this
+    branch on the grid's rung (the last steps: a guess whose edge is off
+    the pinned node needs many iterations to move it there); without
+    those, ``guess`` re-solved at ``a0``.
+
+    Raises :class:`NewtonFailure` when a pinned solve fails, when h0 rises
+    with ``a`` (the unstable branch, or a fold between), or after
+    ``max_solves`` solves.
+    """
+    cache = cache if cache is not None else PinnedLU()
+    h0_tol = tol if h0_tol is None else h0_tol
+    model = grid.at_edge(a0)
+    k = grid.edge_index
+    known = tuple(ev for ev in known
+                  if ev.model.operator_family is model.operator_family and is_pinned(ev, k))
+    if known:
+        segment = _Segment(problem, grid, known[0], known[-1], tol=tol, max_iter=max_iter,
+                           cache=cache, extra=known)
+        first = segment.solve_at(a0)
+    else:
+        first = _first_point(problem, grid, guess, a0, tol=tol, max_iter=max_iter,
+                             cache=cache).ev
+        segment = _Segment(problem, grid, first, first, tol=tol, max_iter=max_iter, cache=cache)
+    spacing = float(first.model.r[k + 1] - first.model.r[k])
+    # on the stable branch a larger contact has a lower h0
+    probe = a0 + (spacing if first.h0 > h0 else -spacing)
+    solves = [(a0, first), (probe, segment.solve_at(probe))]
+    while len(solves) <= max_solves:
+        (a_prev, prev), (a_cur, cur) = solves[-2], solves[-1]
+        slope = (cur.h0 - prev.h0) / (a_cur - a_prev)
+        if not slope < 0:
+            raise NewtonFailure(f"no stable pinned equilibrium near a = {a_cur:.6g}: h0 rises "
+                                "with the contact radius")
+        if abs(cur.h0 - h0) < h0_tol:
+            return cur
+        a_new = a_cur + (h0 - cur.h0) / slope
+        solves.append((a_new, segment.solve_at(a_new)))
+    raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0 within {max_solves} solves")

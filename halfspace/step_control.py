@@ -47,6 +47,7 @@ class StepStats:
     n_newton: int = 0  #: Newton iterations of the accepted steps
     n_continuation_jumps: int = 0  #: folds crossed by continuation
     n_continued_steps: int = 0  #: steps near a fold solved by continuation (no jump)
+    n_pinned_steps: int = 0  #: steps in contact solved by pinned-edge solves (edge grid)
     n_failed_newton: int = 0  #: step solves that failed
     n_grid_moves: int = 0  #: states moved to another grid (edge grid)
     n_edge_misses: int = 0  #: steps redone because the edge left the band centre

@@ -138,6 +138,7 @@ class Solved:
     info: dict
     jumped: bool = False
     continued: bool = False
+    pinned: bool = False  # solved by pinned solves (ViscoelasticStepper.solve_pinned)
 
 
 @dataclass
@@ -229,6 +230,24 @@ class ViscoelasticStepper:
             raise NewtonFailure("converged to an unstable equilibrium")
         return step, ev, info
 
+    def solve_pinned(self, state: CreepState, dt: float, h0: float, guess: Evaluation,
+                     a0: float, known: tuple[Evaluation, ...] = ()
+                     ) -> tuple[CreepStep, Evaluation, dict]:
+        """One step to the drive ``h0`` in contact on the edge grid, by pinned
+        solves (:meth:`halfspace.edge_follow.EdgeFollower.pinned`) from the
+        contact radius ``a0`` (ell), where Newton at fixed h0 fails on a large
+        soft contact. The creep step is that of the grid the step lands on
+        (the state moved there and the step solved again). Returns
+        ``(step, ev, info)`` as :meth:`solve_step`.
+        """
+        step = self.history.step(state, dt)
+        ev, info = self.edge.pinned(step.problem, guess, h0, a0, known)
+        if ev.model is not state.ev.model:
+            state = self.moved(state, ev.model)
+            step = self.history.step(state, dt)
+            ev, info = self.edge.pinned(step.problem, ev, h0, contact_edge(ev), (ev,))
+        return step, ev, info
+
     def _jump(self, state: CreepState, dt: float, h0_next: float):
         """Carry the state across a fold of the step problem by continuation.
 
@@ -275,8 +294,11 @@ class ViscoelasticStepper:
             crossed = into_contact or not all(point.stable for point in points)
         if ev.model is not state.ev.model:
             # landed on another grid: the step again from the transferred state
-            state = self.moved(state, ev.model)
-            step, ev, info = self.solve_step(state, dt, h0_next, ev.u)
+            if info.get("pinned"):
+                step, ev, info = self.solve_pinned(state, dt, h0_next, ev, contact_edge(ev))
+            else:
+                state = self.moved(state, ev.model)
+                step, ev, info = self.solve_step(state, dt, h0_next, ev.u)
         return step, ev, info, crossed
 
     def run(
@@ -344,6 +366,7 @@ class _Walk:
                                          abs(rate_of_t(0.0)), self.t_end)
         self.past: list[tuple[float, Evaluation]] = []  # (t, state) since the last corner
         self.stay = False  # retry this step on the current grid
+        self.pinning = False  # solve steps by pinned solves first (the last one needed them)
         self.k_break = 0
         stepper.edge.reset()
 
@@ -413,11 +436,31 @@ class _Walk:
             else:
                 self.stay = False
                 return solved
+        tried_pinned = self.pinning
+        if self.pinning:
+            # the last step needed pinned solves: this one will too
+            try:
+                solved = self._pinned(trial)
+            except NewtonFailure:
+                self.pinning = False
+            else:
+                self.stay = False
+                return solved
         try:
             solved = Solved(*stepper.solve_step(start, trial.dt, trial.h0_new, trial.guess,
                                                 self.cache))
         except NewtonFailure as exc:
             stats.n_failed_newton += 1
+            if stepper.edge.moving and contact_edge(start.ev) > 0 and not tried_pinned:
+                # a large soft contact: its edge is a near-null mode of Newton
+                # at fixed h0, not of the pinned solves
+                try:
+                    solved = self._pinned(trial)
+                except NewtonFailure:
+                    pass
+                else:
+                    self.stay = False
+                    return solved
             moved = start is not self.state
             if self.control.after_failure(trial.rate) or moved:
                 # smaller; at the floor, on the state's own grid first
@@ -456,6 +499,17 @@ class _Walk:
                 return Solved(step, ev, info)
         return self._continue(trial)
 
+    def _pinned(self, trial: Trial) -> Solved:
+        """The step by pinned solves from the contact radius the step predicts."""
+        stepper, start = self.stepper, trial.start
+        guess = stepper.history.step(start, trial.dt).problem.evaluate(trial.guess, trial.h0_new)
+        known = tuple(ev for _, ev in reversed(self.past + [(self.state.t, self.state.ev)]))
+        step, ev, info = stepper.solve_pinned(start, trial.dt, trial.h0_new, guess,
+                                              trial.model.band_centre, known)
+        self.cache.lu = None
+        self.stats.n_pinned_steps += 1
+        return Solved(step, ev, info, pinned=True)
+
     def _continue(self, trial: Trial) -> Solved:
         """The step by continuation in h0 (:meth:`ViscoelasticStepper._jump`)."""
         step, ev, info, crossed = self.stepper._jump(trial.start, trial.dt, trial.h0_new)
@@ -473,8 +527,10 @@ class _Walk:
         edge) or when the error exceeds what step control allows.
         """
         stats, ev, model = self.stats, solved.ev, trial.model
-        # a continued step's trace has put its grid at its edge already
-        if self.stepper.edge.missed(ev, model, trial.t_new, solved.jumped or solved.continued):
+        # a continued step's trace has put its grid at its edge already, as a
+        # pinned step has
+        if self.stepper.edge.missed(ev, model, trial.t_new,
+                                    solved.jumped or solved.continued or solved.pinned):
             stats.n_rejected += 1
             stats.n_edge_misses += 1
             return None
@@ -483,7 +539,11 @@ class _Walk:
         # bulges), at least 1 % of it
         tol = self.stepper.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
         linear = trial.linear
-        if (solved.jumped or solved.continued or ev.model is not model
+        # a pinned step lands on its own scaling of the step's rung: compared
+        # in the frame that follows the edge, as the predictor's states are
+        regridded = ev.model is not model and not (
+            solved.pinned and ev.model.operator_family is model.operator_family)
+        if (solved.jumped or solved.continued or regridded
                 or model.operator_family is not self.state.ev.model.operator_family):
             # a jump restarts the extrapolation (and may change grid); so
             # does a new rung of reference operators: the states differ
@@ -491,7 +551,11 @@ class _Walk:
             # and next to a fold the extrapolation error is the fold's
             # square-root singularity, which no step reduces either
             linear = None
-        err = _step_error(ev, linear)
+        if linear is not None and ev.model is not model:
+            err = float(np.abs(aligned(ev, model, self.stepper.edge.frame_width(model), True)
+                               - linear).max())
+        else:
+            err = _step_error(ev, linear)
         if linear is not None and self.control.too_large(err, tol, trial.rate):
             stats.n_rejected += 1
             self.control.reject(err, tol)
@@ -510,6 +574,7 @@ class _Walk:
         self.stepper.edge.accepted(t_new, ev, restart)
         self.stats.n_grid_moves += trial.start is not self.state
         self.state = solved.step.advance(ev, t_new)
+        self.pinning = solved.pinned or bool(solved.info.get("pinned"))
         # next to a fold the steps double (err = 0) until one crosses it
         # and jumps: the error estimate would hold them at the floor,
         # crawling up to the fold in steps of MIN_DH0 (1e-6 z0)
