@@ -29,6 +29,7 @@ from halfspace.edge_grid import (
 from halfspace.edge_path import PinnedLU, land_pinned, pinned_at_h0, trace_in_radius
 from halfspace.equilibrium import Evaluation, StepProblem, newton
 from halfspace.model import Model, jkr_contact_radius
+from halfspace.transfer import transfer
 from vecontact.errors import NewtonFailure
 
 __all__ = ["MAX_BAND_MISSES", "EdgeFollower"]
@@ -174,6 +175,28 @@ class EdgeFollower:
                           max_iter=self.max_iter, cache=self.pinned_lu, known=known)
         return ev, {"iterations": 0, "residual": float(np.abs(ev.residual).max()),
                     "det_sign": 1, "pinned": True}
+
+    def detached(self, problem: StepProblem, h0: float) -> tuple[Evaluation, dict]:
+        """The stable state out of contact at ``h0`` of a step problem: where
+        the jump out of a large soft contact lands (its pinned contact curve
+        has passed its fold).
+
+        Newton at fixed h0 from the history's deformation alone (``u_hist``:
+        the surface force is weak out of contact), re-solved on the grid
+        the neck rule asks for until that grid stays put. Raises
+        :class:`NewtonFailure` when Newton fails, or lands in contact or on
+        an unstable state.
+        """
+        u = problem.u_hist.copy()
+        for _ in range(8):
+            ev, info = newton(problem, u, h0, tol=self.newton_tol, max_iter=self.max_iter)
+            if info["det_sign"] < 0 or contact_edge(ev) > 0:
+                raise NewtonFailure(f"no stable state out of contact at h0 = {h0:.6g} z0")
+            model = self.grid.model_for(ev)
+            if model is ev.model:
+                return ev, info
+            problem, u = problem.moved(model), transfer(ev.u, ev.model.r, model.r)
+        raise NewtonFailure("the grid of the state out of contact did not settle")
 
     def relaxed_in_contact(self, h0: float, compliance: float) -> Evaluation:
         """The relaxed equilibrium at ``h0`` for a drive that starts in contact.

@@ -248,15 +248,47 @@ class ViscoelasticStepper:
             ev, info = self.edge.pinned(step.problem, ev, h0, contact_edge(ev), (ev,))
         return step, ev, info
 
-    def _jump(self, state: CreepState, dt: float, h0_next: float):
+    def _jump(self, state: CreepState, dt: float, h0_next: float, pinning: bool = False):
         """Carry the state across a fold of the step problem by continuation.
 
         Returns ``(step, ev, info, crossed)``. ``crossed`` is False when the
         traced curve reaches ``h0_next`` without passing a fold: a step that
         fixed-h0 Newton failed only because the Jacobian is nearly singular
         close to a fold (not a jump: the extrapolation and the step size
-        carry on).
+        carry on). ``pinning``: the last steps needed pinned solves (a large
+        soft contact, :meth:`solve_pinned`); pulled, it is carried by them
+        or, past its fold, it jumps out to the state out of contact at
+        ``h0_next`` (:meth:`halfspace.edge_follow.EdgeFollower.detached`).
         """
+        pulled = self.edge.moving and h0_next > state.ev.h0 and contact_edge(state.ev) > 0
+        if pinning and pulled:
+            try:
+                return (*self.solve_pinned(state, dt, h0_next, state.ev, contact_edge(state.ev),
+                                           (state.ev,)), False)
+            except NewtonFailure:
+                return (*self._jump_out(state, dt, h0_next), True)
+        try:
+            return self._trace_across(state, dt, h0_next)
+        except NewtonFailure:
+            if not pulled:
+                raise
+            return (*self._jump_out(state, dt, h0_next), True)
+
+    def _jump_out(self, state: CreepState, dt: float,
+                  h0_next: float) -> tuple[CreepStep, Evaluation, dict]:
+        """The jump out of a contact on the edge grid past its fold: the step
+        to the state out of contact at ``h0_next``
+        (:meth:`halfspace.edge_follow.EdgeFollower.detached`)."""
+        step = self.history.step(state, dt)
+        ev, info = self.edge.detached(step.problem, h0_next)
+        if ev.model is not state.ev.model:
+            state = self.moved(state, ev.model)
+            step, ev, info = self.solve_step(state, dt, h0_next, ev.u)
+        return step, ev, info
+
+    def _trace_across(self, state: CreepState, dt: float, h0_next: float):
+        """:meth:`_jump` by continuation in h0 (the contact spread, on the
+        edge grid, in the contact radius)."""
         step = self.history.step(state, dt)
         problem = step.problem
         # for dt -> 0 the current state solves the step problem at its own h0
@@ -512,7 +544,8 @@ class _Walk:
 
     def _continue(self, trial: Trial) -> Solved:
         """The step by continuation in h0 (:meth:`ViscoelasticStepper._jump`)."""
-        step, ev, info, crossed = self.stepper._jump(trial.start, trial.dt, trial.h0_new)
+        step, ev, info, crossed = self.stepper._jump(trial.start, trial.dt, trial.h0_new,
+                                                     self.pinning)
         self.cache.lu = None
         if crossed:
             self.stats.n_continuation_jumps += 1

@@ -1,53 +1,78 @@
-"""An elastic body on a timed drive through its jump in at a large Tabor parameter.
+"""An elastic body on a timed drive through its jumps at a large Tabor parameter.
 
 Case 3 geometry (R = 10 um, A = 1e-19 J, z0 = 0.5 nm) with an elastic
-E = 1e6 Pa: Tabor mu ~ 273, the regime of soft cells and gels. Time plays
-no role for an elastic body, so the timed path must follow the static
-equilibrium curve (traced in the contact radius with the edge pinned):
-the same jump in and the same contact branch. Newton at fixed h0 cannot
-serve this contact (its edge is a near-null mode whose discrete
-eigenvalue has the wrong sign); the stepper solves its steps by pinned
-solves instead.
+E = 1e7 Pa: Tabor mu ~ 59, where the contact grows to ~1 um against an
+edge zone of ~4 pm. Time plays no role for an elastic body, so a timed
+loop must follow the static equilibrium curve (traced in the contact
+radius with the edge pinned): the same jump in, the same contact branch,
+the same pull-off and jump out. Newton at fixed h0 cannot serve this
+contact (its edge is a near-null mode whose discrete eigenvalue has the
+wrong sign); the stepper solves those steps by pinned solves and lands
+the jump out on the state out of contact.
 """
+
+import functools
 
 import numpy as np
 
 import halfspace
 from vecontact.case import Case
+from vecontact.observables import pull_off_force
 
-HIGH, LOW = 16e-9, 12e-9  # m: across the static jump in at 14.61 nm
-SPEED = 1e-6  # m/s
+Z0 = 0.5e-9
+START, TURN = 9e-9, 5e-9  # m: the static jump in is at 7.567 nm, the jump out at 47.77 nm
 
 
 def soft_case(drive: dict) -> Case:
     return Case.from_dict({"geometry": {"radius": 10e-6},
-                           "forces": {"hamaker": 1e-19, "z0": 0.5e-9},
-                           "material": {"E": 1e6}, "drive": drive})
+                           "forces": {"hamaker": 1e-19, "z0": Z0},
+                           "material": {"E": 1e7}, "drive": drive})
 
 
-def test_timed_elastic_drive_follows_the_static_curve_through_the_jump_in():
-    """Measured: the timed path's last state out of contact at 14.60991 nm
-    against the static fold at 14.61032 nm (8e-4 z0; the timed jump is
-    located to a step at the floor); in contact the force within 6.9e-4
-    and the contact radius within 2.5e-4 of the static curve. The two use
+@functools.cache
+def loops():
+    retract = {"start": START, "turn": TURN, "retract": "until_separated"}
+    timed = halfspace.solve(soft_case({"kind": "triangle", "speed": 1e-6, **retract}))
+    static = halfspace.solve(soft_case({"kind": "static", **retract}))
+    return timed, static
+
+
+def test_timed_loop_jumps_where_the_static_curve_does():
+    """Measured: the last timed state out of contact at 7.56659 nm against
+    the static fold at 7.56685 nm (5e-4 z0; the timed jump is located to a
+    step at the floor); jump out at 47.7800 against 47.7676 nm (0.025 z0:
+    the timed fold is found by steps whose error estimate is off next to
+    the fold); pull-off 375.35 against 375.13 nN (5.8e-4). The two use
     different edge grids (the static curve resolves the crack-tip field
-    more finely), so the bounds are 3x the measured differences: 5e-3 z0
-    for the jump, 2e-3 and 1e-3 on the branch.
+    more finely), which is the difference in force. Bounds: 3-4x those.
     """
-    timed = halfspace.solve(soft_case({"kind": "path",
-                                       "points": [[0.0, HIGH], [(HIGH - LOW) / SPEED, LOW]]}))
-    static = halfspace.solve(soft_case({"kind": "static", "start": HIGH, "turn": LOW}))
-    assert [j.kind for j in static.jumps] == ["in"]
+    timed, static = loops()
+    assert [j.kind for j in static.jumps] == ["in", "out"]
+    assert [j.kind for j in timed.jumps] == ["in", "out"]
     inside = timed.contact_radius > 0
-    assert inside[-1] and not inside[0]
-    assert np.all(np.diff(inside.astype(int)) >= 0)  # one jump in, no jump out
-    z0 = 0.5e-9
-    assert abs(timed.h0[~inside][-1] - static.jumps[0].h0) < 5e-3 * z0
-    on = (static.branch == "approach") & (static.contact_radius > 0)
-    order = np.argsort(static.h0[on])
-    h0 = timed.h0[inside]
-    force = np.interp(h0, static.h0[on][order], static.force[on][order])
-    radius = np.interp(h0, static.h0[on][order], static.contact_radius[on][order])
-    assert np.abs(timed.force[inside] / force - 1).max() < 2e-3
-    assert np.abs(timed.contact_radius[inside] / radius - 1).max() < 1e-3
-    assert np.all(np.isfinite(timed.force))
+    first_in = int(np.argmax(inside))
+    assert abs(timed.h0[first_in - 1] - static.jumps[0].h0) < 2e-3 * Z0
+    assert abs(timed.jumps[1].h0 - static.jumps[1].h0) < 0.1 * Z0
+    assert abs(pull_off_force(timed) / pull_off_force(static) - 1) < 2e-3
+    assert not inside[-1]  # separated at the end
+
+
+def test_timed_contact_branch_is_the_static_one():
+    """In contact, on the approach and the retract, at the same contact
+    radius (the static curve is a smooth graph over it, also next to the
+    fold, where interpolating in h0 is not): the timed force within 7.0e-4
+    of the static one and h0 within 0.075 z0 (measured). Bounds 2e-3 and
+    0.2 z0 (the edge grids differ: a systematic, not a scatter)."""
+    timed, static = loops()
+    for branch in ("approach", "retract"):
+        mine = (timed.branch == branch) & (timed.contact_radius > 0)
+        on = (static.branch == branch) & (static.contact_radius > 0)
+        radius = static.contact_radius[on]
+        order = np.argsort(radius)
+        a = timed.contact_radius[mine]
+        inner = (a > radius.min()) & (a < radius.max())
+        assert inner.sum() > 10
+        force = np.interp(a, radius[order], static.force[on][order])
+        h0 = np.interp(a, radius[order], static.h0[on][order])
+        assert np.abs(timed.force[mine][inner] / force[inner] - 1).max() < 2e-3
+        assert np.abs(timed.h0[mine][inner] - h0[inner]).max() < 0.2 * Z0
