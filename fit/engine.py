@@ -57,7 +57,7 @@ from fit.forward import Drive, FitStopped, ForwardRunner, calibrated_grid, drive
 from fit.params import DEFAULT_NUISANCE, WORK_KEY, Free, case_with, physical_free
 from fit.quality import curve_quality, pull_off, quality_warnings
 from fit.residual import Bins, bin_curve, robust_cost, robust_weights, sample_curve
-from fit.uncertainty import SINGULAR_CUTOFF, identify, uncertainty
+from fit.uncertainty import identify, scaled_svd, uncertainty
 from vecontact.case import Case
 from vecontact.errors import CaseError
 
@@ -403,8 +403,8 @@ def _starts(free: list[Free], n: int) -> list[np.ndarray]:
 def _gauss_newton_step(jac: np.ndarray, res: np.ndarray, free: list[Free], x: np.ndarray) -> np.ndarray:
     """Step (in x) of the linearised problem at ``x``, held inside the bounds.
 
-    Through the SVD (directions below :data:`fit.uncertainty.SINGULAR_CUTOFF`
-    dropped); parameters at a bound that the step pushes out of it are held
+    Through the column-scaled SVD (:func:`fit.uncertainty.scaled_svd`;
+    directions below its cutoff dropped); parameters at a bound that the step pushes out of it are held
     there, and every component is clipped to its bound.
     """
     lo = np.array([f.x_bounds[0] for f in free])
@@ -412,10 +412,9 @@ def _gauss_newton_step(jac: np.ndarray, res: np.ndarray, free: list[Free], x: np
     step = np.zeros(len(x))
     active = np.ones(len(x), bool)
     for _ in range(len(x)):
-        u, sv, vt = np.linalg.svd(jac[:, active], full_matrices=False)
-        good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+        u, sv, vt, norms, good = scaled_svd(jac[:, active])
         step[:] = 0.0
-        step[active] = vt[good].T @ ((u[:, good].T @ -res) / sv[good])
+        step[active] = (vt[good].T @ ((u[:, good].T @ -res) / sv[good])) / np.where(norms > 0, norms, 1.0)
         out = active & (((x - lo < 1e-3) & (step < 0)) | ((hi - x < 1e-3) & (step > 0)))
         if not out.any() or active.sum() <= 1:
             break

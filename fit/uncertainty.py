@@ -3,8 +3,9 @@
 ``cov = s^2 (J^T J)^-1`` at the optimum with ``s^2 = sum r^2 / (m - n)``
 (the residual scales the covariance, so the weights need only be right
 relatively), computed through the SVD of J: directions with singular
-values below :data:`SINGULAR_CUTOFF` of the largest are not determined by
-the data at all and give sigma = inf to every parameter with weight in
+values below :data:`SINGULAR_CUTOFF` of the largest (J with unit
+columns, so that the units of the parameters do not decide) are not
+determined by the data at all and give sigma = inf to every parameter with weight in
 them. A parameter is *identified* when its relative sigma is below
 :data:`IDENTIFIED_REL_SIGMA` (ln-parameters; nuisance parameters: sigma
 below z0 for the contact offset, 5 % of the force range for the baseline)
@@ -19,7 +20,7 @@ import numpy as np
 
 from fit.params import Free
 
-__all__ = ["IDENTIFIED_REL_SIGMA", "SINGULAR_CUTOFF", "identify", "uncertainty"]
+__all__ = ["IDENTIFIED_REL_SIGMA", "SINGULAR_CUTOFF", "identify", "scaled_svd", "uncertainty"]
 
 #: relative sigma (of ln-parameters) above which a parameter counts as not identified
 IDENTIFIED_REL_SIGMA = 0.3
@@ -27,17 +28,36 @@ IDENTIFIED_REL_SIGMA = 0.3
 SINGULAR_CUTOFF = 1e-6
 
 
+def scaled_svd(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """SVD of ``jac`` with unit columns: ``(u, sv, vt, norms, good)``.
+
+    ``jac = u diag(sv) vt diag(norms)``; ``good``: the singular values above
+    :data:`SINGULAR_CUTOFF` of the largest. The columns are scaled first so
+    that the cutoff judges the data, not the parameters' units: the force
+    offset's column (scale: the force range) is ~1e4 times a log-modulus's,
+    and against it the contact offset's direction fell below the cutoff
+    although the data determine it well (a real cell curve: every sigma
+    infinite). A zero column (no sensitivity) stays an undetermined
+    direction.
+    """
+    norms = np.linalg.norm(jac, axis=0)
+    u, sv, vt = np.linalg.svd(jac / np.where(norms > 0, norms, 1.0), full_matrices=False)
+    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+    return u, sv, vt, norms, good
+
+
 def uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
     """Standard deviations and correlation of the fit variables (module docstring)."""
     dof = max(len(res) - n_free, 1)
     s2 = float(res @ res) / dof
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
+    _, sv, vt, norms, good = scaled_svd(jac)
     inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    cov = (vt.T * inv) @ vt * s2
+    scale = np.where(norms > 0, norms, 1.0)
+    cov = (vt.T * inv) @ vt * s2 / np.outer(scale, scale)
     var = np.diag(cov).copy()
     # a parameter with any weight in an undetermined direction has no finite sigma
     null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
+    null |= norms == 0
     var[null] = np.inf
     sd = np.sqrt(np.maximum(var, 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -193,6 +193,25 @@ def test_uncertainty_linear_model_and_undetermined_direction():
     assert -1 < corr[0, 1] < 0  # intercept and slope of x in [0, 1] anticorrelate
 
 
+def test_uncertainty_does_not_depend_on_the_units_of_the_parameters():
+    """Columns scaled by 1e4 and 1e-4 (a force offset in units of the force
+    range next to a contact offset in z0): the same sigmas as ordinary least
+    squares, scaled back. Unscaled, the third direction fell below the
+    singular-value cutoff and every sigma was infinite."""
+    from fit.uncertainty import uncertainty
+
+    rng = np.random.default_rng(4)
+    x = np.linspace(0, 1, 60)
+    base = np.column_stack([np.ones_like(x), x, x**2])
+    units = np.array([1e4, 1.0, 1e-4])
+    res = 0.1 * rng.standard_normal(60)
+    sd, _ = uncertainty(base * units, res, 3)
+    s2 = res @ res / (60 - 3)
+    expected = np.sqrt(np.diag(s2 * np.linalg.inv(base.T @ base))) / units
+    assert np.all(np.isfinite(sd))
+    np.testing.assert_allclose(sd, expected, rtol=1e-8)
+
+
 def test_remaining_step_of_a_linear_model_in_sigmas():
     """At the least-squares solution nothing is left to go; k sigma away, k sigma."""
     from fit.engine import remaining_step
