@@ -191,7 +191,11 @@ def _nuisance_free(curves: list[Curve], case: Case, settings: FitSettings,
                             "in contact: the approach has no far field before the contact, or its "
                             "baseline is tilted or drifting; try --contact-point onset, a larger "
                             "--window, or --free data.force_slope"))
-                out.append(Free(name, start, start - span_h, start + span_h, log=False,
+                # the model must touch the sample within the data: its separation
+                # h0 + offset is negative at the deepest sample (an offset past that
+                # fits the far field alone and calls the curve contact-free)
+                upper = min(start + span_h, min(-float(np.min(curves[i].h0)) for i in g))
+                out.append(Free(name, min(start, upper), start - span_h, upper, log=False,
                                 scale=case.forces.z0, curve=curve))
             elif key == "data.force_slope":  # start: the tilt of the far approach
                 s = span_f / span_h
