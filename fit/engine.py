@@ -243,6 +243,8 @@ class _Problem:
         self._cache: dict[bytes, list[np.ndarray]] = {}
         self.failures: list[str] = []
         self._jac_cache: dict[bytes, np.ndarray] = {}
+        #: free key -> why the last Jacobian has no derivative of it (both sides failed)
+        self.no_derivative: dict[str, str] = {}
 
     def calibrate(self, x: np.ndarray) -> list[str]:
         """Freeze each curve's grid at ``x`` (once); the failures' messages (then not frozen)."""
@@ -343,6 +345,7 @@ class _Problem:
         # rest of x only (and the best start's last Jacobian is asked for again)
         key = np.asarray(x, float)[self.nonlinear].tobytes()
         if key not in self._jac_cache:
+            self.no_derivative = {}
             self._jac_cache = {key: self._jacobian(x)}
         return self._jac_cache[key].copy()
 
@@ -383,6 +386,7 @@ class _Problem:
         for (j, c, step, _xp), m in zip(where, out, strict=True):
             if isinstance(m, str):
                 log.warning("no derivative of %s on curve %d: %s", self.free[j].key, c, m)
+                self.no_derivative[self.free[j].key] = m
                 continue
             b = self.points[c]
             pred = b.project(m)
@@ -686,6 +690,11 @@ def _run_warnings(problem: _Problem, run: _Run | None, to_go: np.ndarray, status
     if status != FINISHED:
         out.append(f"the fit was stopped ({status}) before it converged: the values are the "
                    "best point so far, not a minimum")
+    elif problem.no_derivative:
+        out.append("the fit did not converge: the forward model failed on both sides of the last "
+                   "point in " + "; ".join(f"{k} ({why})" for k, why in problem.no_derivative.items())
+                   + ", so the step still to go is unknown there and the values and sigmas are "
+                   "not known to be a minimum")
     elif not converged:
         worst = int(np.argmax(to_go))
         out.append(
@@ -723,7 +732,9 @@ def _assemble(problem: _Problem, run: _Run | None, x: np.ndarray, tried: list[di
                                        force_range=float(np.ptp(np.concatenate([c.force for c in curves]))),
                                        h0_range=float(np.ptp(np.concatenate([c.h0 for c in curves]))))
     to_go = run.to_go if run is not None and run.to_go is not None else np.full(len(x), np.inf)
-    converged = status == FINISHED and bool(to_go.max() <= settings.converge_sigma)
+    # a parameter without a derivative has an unknown step to go, not zero
+    converged = (status == FINISHED and bool(to_go.max() <= settings.converge_sigma)
+                 and not problem.no_derivative)
     warnings = _run_warnings(problem, run, to_go, status, converged, settings) + id_warnings + notes
     fitted_case = case_with(case, {params[i].key: value[i] for i in problem.physical})
     material = fitted_case.material
