@@ -15,8 +15,11 @@ linearly and get exact columns.
 
 Starts. ``n_starts`` starting points: the case's values and
 ``n_starts - 1`` deterministic pseudo-random ones within a factor 3 of
-them. Each start gets ``probe_nfev`` evaluations; the best is then run to
-convergence.
+them. When the adhesion is free and the case's JKR pull-off is more than
+3x off the measured one, the second start takes the adhesion from the
+measured pull-off instead (JKR, :func:`_adhesion_from_data`): a start
+40x too adhesive spends the whole budget undoing its jumps. Each start
+gets ``probe_nfev`` evaluations; the best is then run to convergence.
 
 Convergence. The forward model's cost is rough on a fine scale: its
 adaptive step control changes the computed curve by small jumps as the
@@ -491,6 +494,32 @@ def _describe(problem: _Problem, x: np.ndarray) -> str:
             f"E_inf = {E:.3g} Pa: Tabor parameter {mu:.3g}")
 
 
+def _adhesion_from_data(problem: _Problem, x: np.ndarray) -> np.ndarray | None:
+    """``x`` with the free adhesion key set from the measured pull-off (JKR:
+    ``F = 1.5 pi R w``), or None: no free adhesion key, no measured pull-off,
+    or the case's JKR pull-off within a factor 3 of the measured one."""
+    from forces import work_of_adhesion
+
+    free = [j for j, f in enumerate(problem.free) if f.key in ADHESION_KEYS]
+    pull = [_measured_pull_off(c, problem.baseline_start(i)) for i, c in enumerate(problem.curves)
+            if c.n_segments > 1]
+    pull = [p for p in pull if p is not None and p > 0]
+    if not free or not pull:
+        return None
+    case = problem.case_at(x)
+    w_case = work_of_adhesion(case.forces.hamaker, case.forces.z0)
+    w_data = 2 * float(np.median(pull)) / (3 * math.pi * case.radius)
+    if abs(math.log(w_data / w_case)) <= math.log(3.0):
+        return None
+    y = x.copy()
+    for j in free:
+        f = problem.free[j]
+        value = w_data if f.key == WORK_KEY else w_data * 16 * math.pi * case.forces.z0**2
+        lo, hi = f.x_bounds
+        y[j] = float(np.clip(f.to_x(value), lo + 1e-9, hi - 1e-9))
+    return y
+
+
 def _gentle(problem: _Problem, x: np.ndarray) -> list[np.ndarray]:
     """Starts like ``x`` with the adhesion scaled down (:data:`GENTLE_FACTORS`), if A is free."""
     free = [j for j, f in enumerate(problem.free) if f.key in ADHESION_KEYS]
@@ -514,6 +543,11 @@ def _runnable_starts(problem: _Problem, settings: FitSettings) -> tuple[list[np.
     says where it failed and why, and what the data suggest.
     """
     starts, notes, failures = _starts(problem.free, settings.n_starts), [], []
+    from_data = _adhesion_from_data(problem, starts[0])
+    if from_data is not None and len(starts) > 1:
+        starts[1] = from_data
+        notes.append("start 1 takes the adhesion from the measured pull-off (JKR): "
+                     + _describe(problem, from_data))
     ok = []
     for i, x in enumerate(starts):
         if not problem.calibrate(x) and _finite(problem.residual(x)):
