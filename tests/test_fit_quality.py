@@ -153,3 +153,40 @@ def test_baseline_tilt_and_named_contact_estimators():
     assert onset == pytest.approx(0.1 * f_range / 0.5, abs=3 * spacing)
     with pytest.raises(CaseError, match="estimator"):
         preprocess.contact_start(curve, "nanite")
+
+
+def test_start_from_the_measured_pull_off():
+    """A case 100x too adhesive: the data start has the JKR adhesion of the measured
+    pull-off (F = 1.5 pi R w, w = A / (16 pi z0^2); the snap curve's tension is 50 noise,
+    5 nN, so A within the noise's share of it); within 3x, or with the adhesion held, none."""
+    from fit.engine import _adhesion_from_data
+
+    curve, _ = _snap_curve()
+    radius, z0 = 1e-6, 0.5e-9
+    a_data = 2 * 50 * NOISE / (3 * math.pi * radius) * 16 * math.pi * z0**2
+
+    def problem(hamaker, keys=("forces.hamaker",)):
+        case = default_case().with_overrides({"geometry.radius": radius, "forces.hamaker": hamaker,
+                                              "forces.z0": z0})
+        free = [Free(k, hamaker, hamaker / 1e4, hamaker * 1e4, log=True) for k in keys]
+        return SimpleNamespace(free=free, curves=[curve], case_at=lambda x: case,
+                               baseline_start=lambda i: 0.0), np.log([hamaker] * len(keys))
+
+    p, x = problem(100 * a_data)
+    y = _adhesion_from_data(p, x)
+    assert math.exp(y[0]) == pytest.approx(a_data, rel=0.1)
+    assert _adhesion_from_data(*problem(2.5 * a_data)) is None
+    assert _adhesion_from_data(*problem(100 * a_data, keys=("material.E",))) is None
+
+
+def test_contact_offset_keeps_the_model_touching_the_sample():
+    """The contact offset's upper bound puts the deepest sample at zero separation: past
+    it the model would fit the far field alone and call the curve contact-free."""
+    from fit.engine import _nuisance_free
+
+    curve, _ = _snap_curve()
+    case = default_case()
+    free = {f.key: f for f in _nuisance_free([curve], case, FitSettings(), {})}
+    offset = free["data.h0_offset"]
+    assert offset.hi == pytest.approx(-curve.h0.min())
+    assert offset.lo < offset.start <= offset.hi
