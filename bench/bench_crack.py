@@ -124,7 +124,7 @@ def run_relaxed_start(case: Case) -> dict:
     stopped = ""
     try:
         stepper.run(lambda t: hk[0] / z0 + slope * t, lambda t: slope, np.array([t_end]),
-                    np.array([]), hk[0] / z0,
+                    np.array([]), hk[0] / z0, to_si_time=T, to_si_length=z0,
                     on_step=lambda record: stepper.accepted.append(record.ev))
     except StepUnderflow as exc:
         stopped = str(exc)
