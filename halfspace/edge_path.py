@@ -419,6 +419,11 @@ def pinned_at_h0(problem: StepProblem, grid: MovingGrid, guess: Evaluation, a0: 
                                 "with the contact radius")
         if abs(cur.h0 - h0) < h0_tol:
             return cur
-        a_new = a_cur + (h0 - cur.h0) / slope
+        # at most a factor 2 in the contact radius per solve (the secant of a curved h0(a)
+        # can overshoot far), never below the grid's smallest contact
+        a_new = float(np.clip(a_cur + (h0 - cur.h0) / slope, 0.5 * a_cur, 2.0 * a_cur))
+        if a_new < grid.min_scale:
+            raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0: the contact radius "
+                                f"would fall below the grid's smallest ({grid.min_scale:.3g})")
         solves.append((a_new, segment.solve_at(a_new)))
     raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0 within {max_solves} solves")
