@@ -9,6 +9,10 @@ in h0 of the same step problem to the next stable branch. On the edge
 grid in contact, steps that the error estimate collapses toward a fold
 are taken by that continuation too, doubling until one crosses the fold
 (the fold mode of :meth:`halfspace.step_control.StepControl.near_fold`).
+A large soft contact on the edge grid, whose edge position is a near-null
+mode of Newton at fixed h0, is stepped by pinned-edge solves instead
+(:meth:`ViscoelasticStepper.solve_pinned`), and past the fold of its
+pinned curve it jumps out to the state out of contact.
 
 Step control: the local error is estimated by the distance between the
 Newton solution and the linear extrapolation of the two previous steps,
