@@ -415,17 +415,18 @@ def _gauss_newton_step(jac: np.ndarray, res: np.ndarray, free: list[Free], x: np
     """Step (in x) of the linearised problem at ``x``, held inside the bounds.
 
     Through the column-scaled SVD (:func:`fit.uncertainty.scaled_svd`;
-    directions below its cutoff dropped); parameters at a bound that the step pushes out of it are held
-    there, and every component is clipped to its bound.
+    directions below its cutoff dropped); parameters at a bound that the
+    step pushes out of it are held there, and every component is clipped
+    to its bound.
     """
     lo = np.array([f.x_bounds[0] for f in free])
     hi = np.array([f.x_bounds[1] for f in free])
     step = np.zeros(len(x))
     active = np.ones(len(x), bool)
     for _ in range(len(x)):
-        u, sv, vt, norms, good = scaled_svd(jac[:, active])
+        u, sv, vt, scale, good = scaled_svd(jac[:, active])
         step[:] = 0.0
-        step[active] = (vt[good].T @ ((u[:, good].T @ -res) / sv[good])) / np.where(norms > 0, norms, 1.0)
+        step[active] = (vt[good].T @ ((u[:, good].T @ -res) / sv[good])) / scale
         out = active & (((x - lo < 1e-3) & (step < 0)) | ((hi - x < 1e-3) & (step > 0)))
         if not out.any() or active.sum() <= 1:
             break
@@ -501,20 +502,18 @@ def _adhesion_from_data(problem: _Problem, x: np.ndarray) -> np.ndarray | None:
     from forces import work_of_adhesion
 
     free = [j for j, f in enumerate(problem.free) if f.key in ADHESION_KEYS]
-    pull = [_measured_pull_off(c, problem.baseline_start(i)) for i, c in enumerate(problem.curves)
-            if c.n_segments > 1]
-    pull = [p for p in pull if p is not None and p > 0]
+    pull = _measured_pull_offs(problem)
     if not free or not pull:
         return None
     case = problem.case_at(x)
     w_case = work_of_adhesion(case.forces.hamaker, case.forces.z0)
-    w_data = 2 * float(np.median(pull)) / (3 * math.pi * case.radius)
+    w_data, a_data = _jkr_adhesion(float(np.median(pull)), case)
     if abs(math.log(w_data / w_case)) <= math.log(3.0):
         return None
     y = x.copy()
     for j in free:
         f = problem.free[j]
-        value = w_data if f.key == WORK_KEY else w_data * 16 * math.pi * case.forces.z0**2
+        value = w_data if f.key == WORK_KEY else a_data
         lo, hi = f.x_bounds
         y[j] = float(np.clip(f.to_x(value), lo + 1e-9, hi - 1e-9))
     return y
@@ -571,14 +570,10 @@ def _region_message(problem: _Problem, failures: list[str]) -> str:
     from forces import work_of_adhesion
 
     case = problem.case
-    pull = [_measured_pull_off(c, problem.baseline_start(i)) for i, c in enumerate(problem.curves)
-            if c.n_segments > 1]
-    pull = [p for p in pull if p is not None]
+    pull = _measured_pull_offs(problem)
     hint = ""
     if pull:
-        # JKR: F = 1.5 pi R w; the model's w = A / (16 pi z0^2)
-        w = 2 * max(pull) / (3 * math.pi * case.radius)
-        a_data = w * 16 * math.pi * case.forces.z0**2
+        w, a_data = _jkr_adhesion(max(pull), case)
         hint = (f" The measured pull-off ({max(pull):.3g} N) corresponds to a work of adhesion of "
                 f"about {w:.3g} J/m^2 (JKR), A = {a_data:.3g} J at z0 = {case.forces.z0:.3g} m, against "
                 f"{work_of_adhesion(case.forces.hamaker, case.forces.z0):.3g} J/m^2 in the case.")
@@ -589,6 +584,20 @@ def _region_message(problem: _Problem, failures: list[str]) -> str:
         advice = "free forces.hamaker (--free ...,forces.hamaker) or " + advice
     return ("the model cannot be computed at the starting values: the forward run failed at "
             + " | ".join(failures) + "." + hint + f" To fit: {advice}.")
+
+
+def _measured_pull_offs(problem: _Problem) -> list[float]:
+    """The measured pull-offs (N, > 0) of the curves that have a retract and let go."""
+    pull = [_measured_pull_off(c, problem.baseline_start(i)) for i, c in enumerate(problem.curves)
+            if c.n_segments > 1]
+    return [p for p in pull if p is not None]
+
+
+def _jkr_adhesion(pull_off: float, case: Case) -> tuple[float, float]:
+    """Work of adhesion (J/m^2) and Hamaker constant (J, at the case's z0) of a
+    JKR pull-off (N): ``F = 1.5 pi R w``, and the model's ``w = A / (16 pi z0^2)``."""
+    w = 2 * pull_off / (3 * math.pi * case.radius)
+    return w, w * 16 * math.pi * case.forces.z0**2
 
 
 def _measured_pull_off(curve: Curve, baseline: float) -> float | None:

@@ -29,9 +29,10 @@ SINGULAR_CUTOFF = 1e-6
 
 
 def scaled_svd(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """SVD of ``jac`` with unit columns: ``(u, sv, vt, norms, good)``.
+    """SVD of ``jac`` with unit columns: ``(u, sv, vt, scale, good)``.
 
-    ``jac = u diag(sv) vt diag(norms)``; ``good``: the singular values above
+    ``jac = u diag(sv) vt diag(scale)`` (``scale``: the column norms, 1 for a
+    zero column); ``good``: the singular values above
     :data:`SINGULAR_CUTOFF` of the largest. The columns are scaled first so
     that the cutoff judges the data, not the parameters' units: the force
     offset's column (scale: the force range) is ~1e4 times a log-modulus's,
@@ -41,23 +42,23 @@ def scaled_svd(jac: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     direction.
     """
     norms = np.linalg.norm(jac, axis=0)
-    u, sv, vt = np.linalg.svd(jac / np.where(norms > 0, norms, 1.0), full_matrices=False)
+    scale = np.where(norms > 0, norms, 1.0)
+    u, sv, vt = np.linalg.svd(jac / scale, full_matrices=False)
     good = sv > SINGULAR_CUTOFF * sv[0] if sv.size and sv[0] > 0 else np.zeros_like(sv, bool)
-    return u, sv, vt, norms, good
+    return u, sv, vt, scale, good
 
 
 def uncertainty(jac: np.ndarray, res: np.ndarray, n_free: int) -> tuple[np.ndarray, np.ndarray]:
     """Standard deviations and correlation of the fit variables (module docstring)."""
     dof = max(len(res) - n_free, 1)
     s2 = float(res @ res) / dof
-    _, sv, vt, norms, good = scaled_svd(jac)
+    _, sv, vt, scale, good = scaled_svd(jac)
     inv = np.where(good, 1.0 / np.where(good, sv, 1.0) ** 2, 0.0)
-    scale = np.where(norms > 0, norms, 1.0)
     cov = (vt.T * inv) @ vt * s2 / np.outer(scale, scale)
     var = np.diag(cov).copy()
     # a parameter with any weight in an undetermined direction has no finite sigma
     null = (np.abs(vt[~good]) > 1e-3).any(axis=0) if (~good).any() else np.zeros(n_free, bool)
-    null |= norms == 0
+    null |= ~jac.any(axis=0)  # a zero column: no sensitivity at all
     var[null] = np.inf
     sd = np.sqrt(np.maximum(var, 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
