@@ -153,13 +153,13 @@ class EdgeFollower:
                                  max_iter=self.max_iter)
         landed = land_pinned(problem, grid, points[-2].ev, points[-1].ev, h0_next, tol=tol,
                              max_iter=self.max_iter)
+        problem = problem.moved(landed.model)
         try:
-            ev, info = newton(problem.moved(landed.model), landed.u, h0_next, tol=tol,
-                              max_iter=self.max_iter)
+            ev, info = newton(problem, landed.u, h0_next, tol=tol, max_iter=self.max_iter)
         except NewtonFailure:
             info = None
         if info is None or info["det_sign"] < 0:
-            return self.pinned(problem.moved(landed.model), landed, h0_next, contact_edge(landed))
+            return self.pinned(problem, landed, h0_next, contact_edge(landed))
         return ev, info
 
     def pinned(self, problem: StepProblem, guess: Evaluation, h0: float, a0: float,

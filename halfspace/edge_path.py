@@ -48,8 +48,8 @@ PREDICTOR_POINTS = 3
 #: on the unstable branch, h0 may change this many times ``dh0_max`` per point
 UNSTABLE_DH0_FACTOR = 8.0
 
-__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "is_pinned",
-           "pinned_at_h0", "trace_in_radius"]
+__all__ = ["PinnedLU", "contact_edge_of", "land_pinned", "on_model", "pinned_at_h0",
+           "trace_in_radius"]
 
 
 def _lagrange_weights(nodes: list[float], x: float) -> list[float]:
@@ -360,7 +360,7 @@ def land_pinned(problem: StepProblem, grid: MovingGrid, a: Evaluation, b: Evalua
     raise NewtonFailure(f"no pinned equilibrium at h0 = {h0:.6g} z0 between the points")
 
 
-def is_pinned(ev: Evaluation, k: int) -> bool:
+def _is_pinned(ev: Evaluation, k: int) -> bool:
     """Whether ``ev`` has its contact edge on node ``k`` (a pinned state)."""
     return abs(float(ev.gap[k]) - EDGE_GAP) < 1e-3
 
@@ -398,7 +398,7 @@ def pinned_at_h0(problem: StepProblem, grid: MovingGrid, guess: Evaluation, a0: 
     model = grid.at_edge(a0)
     k = grid.edge_index
     known = tuple(ev for ev in known
-                  if ev.model.operator_family is model.operator_family and is_pinned(ev, k))
+                  if ev.model.operator_family is model.operator_family and _is_pinned(ev, k))
     if known:
         segment = _Segment(problem, grid, known[0], known[-1], tol=tol, max_iter=max_iter,
                            cache=cache, extra=known)

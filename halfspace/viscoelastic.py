@@ -94,9 +94,15 @@ def _predict(past: list[tuple[float, np.ndarray]], t: float):
     return (_lagrange(ts[-3:], us[-3:], t) if len(past) >= 3 else linear), linear
 
 
-def _step_error(ev: Evaluation, linear: np.ndarray | None) -> float:
-    """Distance of the solution from the linear extrapolation (0 without one)."""
-    return float(np.abs(ev.u - linear).max()) if linear is not None else 0.0
+def _step_error(ev: Evaluation, linear: np.ndarray | None, model: Model, width: float) -> float:
+    """Distance of the solution from the linear extrapolation on the step's
+    grid ``model`` (0 without one). A solution on another scaling of that
+    grid (a pinned step) is compared in the frame that follows the edge
+    (:func:`halfspace.edge_grid.aligned`, frame ``width``), as the
+    predictor's states are; on the step's own grid it is ``ev.u`` itself."""
+    if linear is None:
+        return 0.0
+    return float(np.abs(aligned(ev, model, width, True) - linear).max())
 
 
 @dataclass(frozen=True)
@@ -577,7 +583,7 @@ class _Walk:
         tol = self.stepper.step_tol * min(1.0, max(0.01, float(np.abs(ev.u).max())))
         linear = trial.linear
         # a pinned step lands on its own scaling of the step's rung: compared
-        # in the frame that follows the edge, as the predictor's states are
+        # in the frame that follows the edge (_step_error)
         regridded = ev.model is not model and not (
             solved.pinned and ev.model.operator_family is model.operator_family)
         if (solved.jumped or solved.continued or regridded
@@ -588,11 +594,7 @@ class _Walk:
             # and next to a fold the extrapolation error is the fold's
             # square-root singularity, which no step reduces either
             linear = None
-        if linear is not None and ev.model is not model:
-            err = float(np.abs(aligned(ev, model, self.stepper.edge.frame_width(model), True)
-                               - linear).max())
-        else:
-            err = _step_error(ev, linear)
+        err = _step_error(ev, linear, model, self.stepper.edge.frame_width(model))
         if linear is not None and self.control.too_large(err, tol, trial.rate):
             stats.n_rejected += 1
             self.control.reject(err, tol)
