@@ -56,7 +56,7 @@ from scipy.optimize import least_squares
 
 from fit import preprocess
 from fit.data import Curve
-from fit.forward import Drive, FitStopped, ForwardRunner, calibrated_grid, drive_for
+from fit.forward import Drive, FitStopped, ForwardRunner, drive_for
 from fit.params import DEFAULT_NUISANCE, WORK_KEY, Free, case_with, physical_free
 from fit.quality import curve_quality, pull_off, quality_warnings
 from fit.residual import Bins, bin_curve, robust_cost, robust_weights, sample_curve
@@ -253,11 +253,10 @@ class _Problem:
         """Freeze each curve's grid at ``x`` (once); the failures' messages (then not frozen)."""
         if self.grids is not None:
             return []
-        grids = [calibrated_grid(self.case_at(x), d, self.nuisance(x, "data.h0_offset", c),
-                                 grid_coarsening=self.settings.grid_coarsening,
-                                 time_limit=self.settings.run_time_limit)
-                 for c, d in enumerate(self.drives)]
-        self.runner.n_runs += len(grids)  # the calibration runs
+        case = self.case_at(x)
+        grids = self.runner.frozen_grids(
+            [(case, d, self.nuisance(x, "data.h0_offset", c)) for c, d in enumerate(self.drives)],
+            grid_coarsening=self.settings.grid_coarsening)
         failed = [g for g in grids if isinstance(g, str)]
         if not failed:
             self.grids = grids

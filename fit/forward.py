@@ -50,7 +50,6 @@ __all__ = [
     "FIT_COARSENING",
     "TIME_LIMIT_MESSAGE",
     "Drive",
-    "calibrated_grid",
     "ForwardRunner",
     "RunTimeLimit",
     "DRIVE_MODES",
@@ -264,11 +263,11 @@ def _guarded(run, limit: float | None):
                 f"({type(exc).__name__}: {exc})")
 
 
-def calibrated_grid(case: Case, drive: Drive, h0_offset: float, *, grid_coarsening: float = 2.0,
-                    time_limit: float | None = None) -> dict[str, float] | str:
-    """:func:`frozen_grid`, or the message of the failed calibration run."""
-    return _guarded(lambda: frozen_grid(case, drive, h0_offset, grid_coarsening=grid_coarsening),
-                    time_limit)
+def _calibration_task(args):
+    """One calibration run (:func:`frozen_grid`); a failure is returned as its message."""
+    case, drive, offset, grid_coarsening, limit = args
+    return _guarded(lambda: frozen_grid(case, drive, offset, grid_coarsening=grid_coarsening),
+                    limit)
 
 
 def _task(args):
@@ -315,25 +314,36 @@ class ForwardRunner:
 
     def run(self, tasks: list[tuple[Case, Drive, float, np.ndarray]]) -> list[np.ndarray | str]:
         """Model forces for each ``(case, drive, h0_offset, t_eval)`` (a str: the solver failed)."""
-        tasks = [(*t, self.coarse, self.time_limit) for t in tasks]
+        out = self._batch(_task, [(*t, self.coarse, self.time_limit) for t in tasks])
+        self.n_timed_out += sum(isinstance(m, str) and m.startswith(TIME_LIMIT_MESSAGE) for m in out)
+        if self.on_run is not None:
+            self.on_run(self.n_runs)
+        return out
+
+    def frozen_grids(self, tasks: list[tuple[Case, Drive, float]], *,
+                     grid_coarsening: float) -> list[dict[str, float] | str]:
+        """:func:`frozen_grid` of each ``(case, drive, h0_offset)`` (a str: the
+        calibration run failed), in parallel and within the deadline as the model runs."""
+        return self._batch(_calibration_task,
+                           [(*t, grid_coarsening, self.time_limit) for t in tasks])
+
+    def _batch(self, task, args: list[tuple]) -> list:
+        """``task(a)`` for each of ``args``, in the pool if there is one; counted as runs."""
         if self._pool is None:
             out = []
-            for t in tasks:
+            for a in args:
                 self._check_deadline()
-                out.append(_task(t))
+                out.append(task(a))
         else:
             self._check_deadline()  # past it: no batch is started
-            futures = [self._pool.submit(_task, t) for t in tasks]
+            futures = [self._pool.submit(task, a) for a in args]
             timeout = None if self.deadline is None else max(0.0, self.deadline - time.perf_counter())
             done, waiting = wait(futures, timeout=timeout)
             if waiting:  # past the deadline: the batch is not waited for
                 self.close(kill=True)
                 raise FitStopped("time limit")
             out = [f.result() for f in futures]
-        self.n_runs += len(tasks)
-        self.n_timed_out += sum(isinstance(m, str) and m.startswith(TIME_LIMIT_MESSAGE) for m in out)
-        if self.on_run is not None:
-            self.on_run(self.n_runs)
+        self.n_runs += len(args)
         return out
 
     def _check_deadline(self) -> None:

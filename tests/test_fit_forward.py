@@ -18,10 +18,11 @@ import pytest
 
 import halfspace
 from fit.data import crop
+from fit.engine import FitSettings, fit_curves
 from fit.forward import FitStopped, ForwardRunner, drive_for, model_force, with_lead_in
 from fit.synthetic import synthetic_curve
 from vecontact.case import default_case
-from vecontact.errors import NoRelaxedStart
+from vecontact.errors import CaseError, NoRelaxedStart
 
 SMALL = {"geometry.radius": 1e-6, "drive.start": 5e-9, "drive.turn": -3e-9, "material.E": 1e9}
 
@@ -60,24 +61,56 @@ def _slow_task(args):
     time.sleep(60)  # a forward run far longer than the fit's time left
 
 
-def test_a_batch_past_the_deadline_is_not_waited_for(monkeypatch):
-    """The fit's --max-time: a batch still running at the deadline is stopped, its worker
-    processes terminated, instead of ending the fit one batch late."""
+def _children_started_since(before):
+    import psutil
+
+    return [p for p in psutil.Process().children(recursive=True) if p.pid not in before
+            and p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+
+
+@pytest.mark.parametrize("batch", ["run", "frozen_grids"])
+def test_a_batch_past_the_deadline_is_not_waited_for(monkeypatch, batch):
+    """The fit's --max-time: a batch still running at the deadline (the model runs, and the
+    calibration runs that freeze the grids) is stopped, its worker processes terminated,
+    instead of ending the fit one batch late."""
     import psutil
 
     import fit.forward
 
     monkeypatch.setattr(fit.forward, "_task", _slow_task)
+    monkeypatch.setattr(fit.forward, "_calibration_task", _slow_task)
     before = {p.pid for p in psutil.Process().children(recursive=True)}  # other tests' helpers
     started = time.perf_counter()
     runner = ForwardRunner(2, deadline=started + 0.5)
     with pytest.raises(FitStopped) as stop:
-        runner.run([(None, None, 0.0, None)] * 2)
+        if batch == "run":
+            runner.run([(None, None, 0.0, None)] * 2)
+        else:
+            runner.frozen_grids([(None, None, 0.0)] * 2, grid_coarsening=2.0)
     assert stop.value.reason == "time limit"
     assert time.perf_counter() - started < 20  # not the 60 s of the runs
-    alive = [p for p in psutil.Process().children(recursive=True) if p.pid not in before
-             and p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    alive = _children_started_since(before)
     assert not alive, alive
+
+
+def test_the_fit_deadline_covers_the_calibration_runs(monkeypatch):
+    """The calibration runs (the first runs of a fit, which freeze each curve's grid) count
+    against --max-time like every other run: a fit whose calibration outlasts it ends at the
+    deadline with the --max-time error, not a calibration later."""
+    import psutil
+
+    import fit.forward
+
+    monkeypatch.setattr(fit.forward, "_calibration_task", _slow_task)
+    case = default_case().with_overrides(SMALL)
+    curve = synthetic_curve(case, 1e-6, n_points=50, noise=0.0, seed=0)
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    started = time.perf_counter()
+    with pytest.raises(CaseError, match="--max-time"):
+        fit_curves(case, [curve], {"material.E": None},
+                   FitSettings(n_starts=1, workers=2, max_time=0.5))
+    assert time.perf_counter() - started < 20
+    assert not _children_started_since(before)
 
 
 def test_the_frozen_grid_keeps_the_edge_grid_the_solver_chose(monkeypatch):
