@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import tomllib
 
 import pytest
+from cli_helpers import run_cli
 
 from vecontact.case import DEFAULT_CASE_TOML, Case, default_case
 from vecontact.cli import main, parse_assignment
@@ -15,10 +14,7 @@ from vecontact.errors import CaseError
 
 
 def vecontact(*args, cwd):
-    return subprocess.run(
-        [sys.executable, "-m", "vecontact", *map(str, args)],
-        cwd=cwd, capture_output=True, text=True, timeout=60,
-    )
+    return run_cli(*args, cwd=cwd)
 
 
 def assert_case_error(proc, *fragments):

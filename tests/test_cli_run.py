@@ -1,4 +1,4 @@
-"""``vecontact run`` through a subprocess: outputs, exit codes, messages."""
+"""``vecontact run``: outputs, exit codes, messages (the README's main command as a process)."""
 
 import csv
 import json
@@ -7,16 +7,17 @@ import subprocess
 import sys
 
 import pytest
+from cli_helpers import run_cli as vecontact
 
 
-def vecontact(*args, cwd=None):
+def vecontact_process(*args):
     return subprocess.run([sys.executable, "-m", "vecontact", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+                          text=True, timeout=300)
 
 
 def test_default_run_writes_complete_outputs(tmp_path):
     """The README's main command: the embedded case 3 loop at 1 um/s."""
-    proc = vecontact("run", "--out", str(tmp_path / "out"))
+    proc = vecontact_process("run", "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     out = tmp_path / "out"
     for name in ("summary.json", "trajectory.csv", "profiles.npz", "force.png"):

@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
+from cli_helpers import run_cli
 
 
-def vecontact(*args, cwd, timeout=120):
-    return subprocess.run(
-        [sys.executable, "-m", "vecontact", *map(str, args)],
-        cwd=cwd, capture_output=True, text=True, timeout=timeout,
-    )
+def vecontact(*args, cwd):
+    return run_cli(*args, cwd=cwd)
 
 
 def test_figures_only_one_reduced_writes_its_csv_and_png(tmp_path):

@@ -1,16 +1,15 @@
-"""`vecontact fem` / `vecontact mesh` through subprocess: VTK read-back, exit codes."""
+"""`vecontact fem` / `vecontact mesh` on the command line: VTK read-back, exit codes."""
 
 from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import meshio
 import numpy as np
 import pytest
+from cli_helpers import run_cli
 
 SHORT = ["--set", "geometry.radius=2e-6", "--set", "drive.start=4e-9", "--set", "drive.turn=1.5e-9",
          "--set", "fem.fine_radius=80e-9", "--set", "fem.size_slope=0.5",
@@ -18,8 +17,7 @@ SHORT = ["--set", "geometry.radius=2e-6", "--set", "drive.start=4e-9", "--set", 
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "vecontact", *args], capture_output=True, text=True,
-                          timeout=600)
+    return run_cli(*args)
 
 
 @pytest.fixture(scope="module")

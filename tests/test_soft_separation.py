@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
+from cli_helpers import run_cli
 
 #: case 3 with a soft standard linear solid (E_0 = 10 E_inf): its 10 nm loop
 #: never lets go (the relaxed JKR contact separates at h0 = 219 nm)
@@ -18,8 +17,7 @@ RELAXED = {1e8: 1.004337, 1e7: 1.0003518, 1e6: 1.0000323}
 
 
 def vecontact(*args):
-    return subprocess.run([sys.executable, "-m", "vecontact", *args], capture_output=True,
-                          text=True, timeout=600)
+    return run_cli(*args)
 
 
 def _summary_and_rows(out):

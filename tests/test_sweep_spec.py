@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import tomllib
 
 import numpy as np
 import pytest
+from cli_helpers import run_cli
 
 from sweep import spec as spec_mod
 from sweep.cli import parse_grid
@@ -135,8 +134,7 @@ def test_parse_grid(text, expected):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "vecontact", "sweep", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    return run_cli("sweep", *args, cwd=cwd)
 
 
 def test_cli_bad_sweep_file_exit_2_without_traceback(tmp_path):
