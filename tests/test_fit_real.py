@@ -129,12 +129,13 @@ SHARED_FITS = {
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(SHARED_FITS))
 def test_shared_file_fit_exits_0_with_its_warnings(tmp_path, name):
-    """Started as bench/fit_real shows (one or two free keys), bounded by --max-time: 20 s,
-    where the gel's SLS fit takes about 30 s to its end and the others 5-10 s (what is
-    checked holds at any end: the exit status, the status, the quality, the warnings)."""
+    """Started as bench/fit_real shows (one or two free keys), bounded by --max-time: 10 s,
+    where the gel's SLS fit takes about 30 s to its end, the workshop's 12 s and the cell's 5 s
+    (what is checked holds at any end: the exit status, the status, the quality, the warnings;
+    the gel's first 10 s are 19 forward runs, its calibration included)."""
     case, data, *rest = SHARED_FITS[name]
     out = tmp_path / name
-    code = main(["fit", str(ROOT / case), str(AFM / data), *rest, "--starts", "1", "--max-time", "20",
+    code = main(["fit", str(ROOT / case), str(AFM / data), *rest, "--starts", "1", "--max-time", "10",
                  "--out", str(out), "--quiet", "--no-plots"])
     assert code == 0
     fit_json = json.loads((out / "fit.json").read_text())
