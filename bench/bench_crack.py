@@ -2,7 +2,7 @@
 
 Run: ``python bench/bench_crack.py [--set stiff|soft] [--full-protocol]``
 
-Protocol (issue 9, "relaxed-approach protocol"): a contact relaxed at a
+Protocol (the relaxed-approach protocol, docs/halfspace.md): a contact relaxed at a
 preload h0_p (the static E_inf equilibrium there, with the Kelvin-Voigt
 variables at their relaxed values ``v_k = c_k q``: exactly the state that
 a slow approach and a hold of 50 tau reach) is retracted at constant speed
@@ -81,8 +81,8 @@ class RelaxedStart(ViscoelasticStepper):
     history ``v_k = c_k q``. Accepted states are kept in ``accepted`` (the
     relaxed start, then each step's through ``run(on_step=...)``).
 
-    A guard for a stepper defect on the edge grid (halfspace.viscoelastic,
-    reported in issue 9): the step-error rejection has no lower bound on
+    A guard for a stepper defect on the edge grid (halfspace.viscoelastic):
+    the step-error rejection has no lower bound on
     dt, so where the error estimate does not vanish with dt the step
     shrinks to zero and the run never ends. A step below ``1e-12`` of the
     drive raises :class:`StepUnderflow` instead; the states so far remain.
