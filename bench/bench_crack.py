@@ -2,7 +2,7 @@
 
 Run: ``python bench/bench_crack.py [--set stiff|soft] [--full-protocol]``
 
-Protocol (the relaxed-approach protocol, docs/halfspace.md): a contact relaxed at a
+Protocol (docs/halfspace.md, "The crack limit"): a contact relaxed at a
 preload h0_p (the static E_inf equilibrium there, with the Kelvin-Voigt
 variables at their relaxed values ``v_k = c_k q``: exactly the state that
 a slow approach and a hold of 50 tau reach) is retracted at constant speed
