@@ -95,6 +95,34 @@ def test_the_fem_soft_case_retracting_until_separated_matches_the_half_space():
     assert RELAXED[1e8] < hs["pull_off_over_jkr"] < 10.0
 
 
+def test_a_soft_sls_loop_retracting_until_separated_jumps_out_with_an_enhanced_pull_off():
+    """Case 3 at E_inf = 1e7, E_0 = 1e8 (relaxed Tabor mu 59): the 10 nm loop holds at its
+    end; on until separated, the retract pulls the contact along past the start until it
+    jumps out (measured: 165.3 nm, 3140 steps, 12 s), with a pull-off between the relaxed
+    value (static E_inf, 1.00035 JKR) and the crack limit E_0/E_inf = 10: 2.593 JKR (at
+    1 um/s the edge sees neither the relaxed nor the glassy modulus alone). The E_inf = 1e6
+    loop (mu 273) separates too, at 940.07 nm with 4.687 JKR after 27,782 steps and ~5 min:
+    docs/halfspace.md, too long for this suite."""
+    import halfspace
+    from forces import jkr_separation
+    from vecontact.case import load_case
+    from vecontact.observables import summary
+
+    case = load_case(None, {"material.E_inf": 1e7, "material.E_0": 1e8,
+                            "drive.retract": "until_separated"})
+    result = halfspace.solve(case)
+    s = summary(result)
+    assert s["separated"] and result.contact_radius[-1] == 0
+    (out,) = [j for j in result.jumps if j.kind == "out"]
+    # the held contact lets go well past the start, and later than the relaxed JKR
+    # contact would under fixed grips (47.2 nm)
+    assert out.h0 > case.drive.start
+    assert out.h0 > jkr_separation(case.radius, case.work_of_adhesion, 1e7)
+    assert result.h0[-1] == pytest.approx(out.h0_end)
+    assert RELAXED[1e7] < s["pull_off_over_jkr"] < 10.0
+    assert s["pull_off_force_N"] == pytest.approx(-float(result.force.min()), rel=1e-12)
+
+
 def test_a_static_soft_path_retracting_until_separated_lets_go_at_the_jkr_fold():
     """E = 1 MPa (Tabor mu 273) from 10 nm, on until separated: the retract jumps out where
     the JKR contact folds under drive control (219.3 nm) with the JKR pull-off (measured:
