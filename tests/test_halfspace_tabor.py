@@ -138,6 +138,30 @@ def test_transfer_is_accurate_on_resolved_fields():
     assert np.abs(err).max() < 1e-4 * crack(new, 2.0).max()
 
 
+def test_transfer_is_the_clamped_not_a_knot_spline_for_any_number_of_fields():
+    """The transfer solves the spline's slope system itself (LAPACK gtsv): it is scipy's
+    CubicSpline with zero slope on the axis and not-a-knot at the end (round-off apart:
+    measured 2.5e-15 relative), for one field, a stack of fields, and none (an elastic
+    body's empty Kelvin-Voigt history); beyond the old grid the 1/r far-field decay."""
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(7)
+    for n, shape in ((3, ()), (4, (2,)), (57, ()), (370, (3, 2))):
+        old = np.concatenate(([0.0], np.cumsum(0.01 + rng.random(n - 1))))
+        new = np.sort(rng.random(2 * n) * 1.2 * old[-1])
+        values = rng.standard_normal(shape + (n,))
+        spline = CubicSpline(old, values, axis=-1,
+                             bc_type=((1, np.zeros(shape)), "not-a-knot"))
+        inside = new <= old[-1]
+        got = transfer(values, old, new)
+        assert got.shape == shape + (2 * n,)
+        np.testing.assert_allclose(got[..., inside], spline(new[inside]), rtol=0,
+                                   atol=1e-13 * np.abs(values).max())
+        np.testing.assert_allclose(got[..., ~inside],
+                                   values[..., -1:] * old[-1] / new[~inside], rtol=1e-14)
+    assert transfer(np.empty((0, 5)), np.arange(5.0), np.arange(7.0) / 2).shape == (0, 7)
+
+
 @pytest.mark.parametrize(
     "key, value, match",
     [
