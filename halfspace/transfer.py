@@ -72,7 +72,7 @@ def _spline(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
     if info != 0:  # pragma: no cover - a singular system: knots not increasing
         raise ValueError(f"spline transfer: LAPACK gtsv failed (info = {info})")
     # the piece of each point and its polynomial in (r - x_k), as scipy's PPoly
-    k = np.clip(np.searchsorted(x, at, side="right") - 1, 0, n - 2)
+    k = np.searchsorted(x[1:-1], at, side="right")  # 0 .. n - 2: the end pieces continued
     hk, sk, mk = h[k], s[k], slope[k]
     t = (sk + s[k + 1] - 2.0 * mk) / hk
     d = at - x[k]
