@@ -19,7 +19,27 @@ from vecontact.case import Case
 from vecontact.observables import contact_radius, detect_jumps
 from vecontact.result import Jump, Profiles, Result
 
-__all__ = ["grid_settings", "profile_times", "result_from_states"]
+__all__ = ["KeptState", "grid_settings", "profile_times", "result_from_states"]
+
+
+class KeptState:
+    """What a path keeps of an accepted state for its result (model units).
+
+    The deformation on the state's own nodes (for the profiles) and the
+    numbers of the trajectory: a fifth of an :class:`Evaluation` with its
+    grid. A long run on the edge grid, where nearly every state has a grid
+    of its own, would otherwise hold tens of kB per step (30k steps: over
+    1 GB). :func:`result_from_states` reads either.
+    """
+
+    __slots__ = ("contact_radius", "force", "gap_centre", "h0", "r", "u")
+
+    def __init__(self, ev: Evaluation):
+        r = ev.model.r
+        self.u, self.r, self.h0, self.force = ev.u, r, ev.h0, ev.force
+        self.gap_centre = float(ev.gap_all[0])
+        # gap in z0, radii in ell: the contact radius in ell (as _radii's, in m / ell)
+        self.contact_radius = float(contact_radius(r, ev.gap[None, :], 1.0)[0])
 
 
 def profile_times(case: Case) -> np.ndarray:
@@ -31,7 +51,7 @@ def result_from_states(
     model: Model,
     method: str,
     t: np.ndarray,
-    states: list[Evaluation],
+    states: list[Evaluation | KeptState],
     branch: np.ndarray,
     *,
     profile_mask: np.ndarray | None = None,
@@ -45,11 +65,14 @@ def result_from_states(
 
     States may live on different grids (the edge-following grid); their
     profiles are then transferred onto one output grid (``profile_radii``,
-    ell): the deformation by spline, the gap and pressure from it.
+    ell): the deformation by spline, the gap and pressure from it. A state
+    is an :class:`Evaluation` or what a long path keeps of one
+    (:class:`KeptState`).
     """
     case, z0, ell = model.case, model.z0, model.ell
     u0 = np.array([s.u[0] for s in states]) * z0
-    h_center = np.array([s.gap[0] for s in states]) * z0
+    h_center = np.array([s.gap_centre if isinstance(s, KeptState) else s.gap[0]
+                         for s in states]) * z0
     h0 = np.array([s.h0 for s in states]) * z0
     force = np.array([s.force for s in states]) * model.force_unit
     a = _radii(states, ell, z0)
@@ -81,14 +104,17 @@ def result_from_states(
     )
 
 
-def _radii(states: list[Evaluation], ell: float, z0: float) -> np.ndarray:
+def _radii(states: list[Evaluation | KeptState], ell: float, z0: float) -> np.ndarray:
     """Contact radius (m) of each state on its own grid."""
     out = np.empty(len(states))
-    # one pass to group the states by grid: on the edge grid nearly every
+    # one pass to group the evaluations by grid: on the edge grid nearly every
     # state has its own, and a scan of all states per grid is quadratic
     groups: dict[int, list[int]] = {}
     for i, s in enumerate(states):
-        groups.setdefault(id(s.model), []).append(i)
+        if isinstance(s, KeptState):
+            out[i] = s.contact_radius * ell
+        else:
+            groups.setdefault(id(s.model), []).append(i)
     for sel in groups.values():
         model = states[sel[0]].model
         gaps = np.array([states[i].gap for i in sel]) * z0
@@ -96,17 +122,22 @@ def _radii(states: list[Evaluation], ell: float, z0: float) -> np.ndarray:
     return out
 
 
-def _on_one_grid(states: list[Evaluation], model: Model) -> tuple[np.ndarray, np.ndarray]:
+def _nodes(state: Evaluation | KeptState) -> np.ndarray:
+    """The radii (ell) of the nodes a state's deformation is given on."""
+    return state.r if isinstance(state, KeptState) else state.model.r
+
+
+def _on_one_grid(states: list[Evaluation | KeptState],
+                 model: Model) -> tuple[np.ndarray, np.ndarray]:
     """Radii (ell) and deformations of ``states`` on one grid.
 
     The states' own grid when they share it; else ``profile_radii``.
     """
-    models = {id(s.model): s.model for s in states}
-    if len(models) == 1:
-        only = next(iter(models.values()))
-        return only.r, np.array([s.u for s in states])
+    grids = {id(_nodes(s)): _nodes(s) for s in states}
+    if len(grids) == 1:
+        return next(iter(grids.values())), np.array([s.u for s in states])
     r_out = profile_radii(model.case)
-    return r_out, np.array([transfer(s.u, s.model.r, r_out) for s in states])
+    return r_out, np.array([transfer(s.u, _nodes(s), r_out) for s in states])
 
 
 def grid_settings(grid) -> dict:

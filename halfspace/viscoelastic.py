@@ -37,6 +37,7 @@ restarts the estimate (the states differ there by the discretization).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -49,6 +50,7 @@ from halfspace.edge_follow import EdgeFollower
 from halfspace.edge_grid import FixedGrid, MovingGrid, aligned, contact_edge
 from halfspace.equilibrium import Evaluation, FactorCache, StepProblem, newton
 from halfspace.model import Model
+from halfspace.output import KeptState
 from halfspace.static import A_SWITCH
 from halfspace.step_control import StepControl, StepStats
 from halfspace.transfer import transfer
@@ -107,10 +109,11 @@ def _step_error(ev: Evaluation, linear: np.ndarray | None, model: Model, width: 
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One accepted step (model units)."""
+    """One accepted step (model units); once a newer one is recorded, its state is what
+    the result keeps of it (:class:`halfspace.output.KeptState`)."""
 
     t: float
-    ev: Evaluation
+    ev: Evaluation | KeptState
     iterations: int
     residual: float
     dt: float
@@ -606,6 +609,10 @@ class _Walk:
         ev, t_new = solved.ev, trial.t_new
         record = StepRecord(t_new, ev, solved.info["iterations"], solved.info["residual"],
                             trial.dt, solved.jumped)
+        # the records before the newest keep what the result needs (KeptState): the walk
+        # reads only the newest, its predictor and edge follower keep their own
+        previous = self.records[-1]
+        self.records[-1] = dataclasses.replace(previous, ev=KeptState(previous.ev))
         self.records.append(record)
         restart = solved.jumped or bool(np.any(np.abs(self.corners - t_new) <= 1e-12 * self.t_end))
         self.past = ([] if restart or solved.continued
