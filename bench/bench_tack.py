@@ -17,8 +17,9 @@ Each row runs in its own process (peak memory per row) through
 ``halfspace.solve`` and ``vecontact.io.write_outputs`` (summary,
 trajectory, profiles and plots into a temporary folder), with one BLAS
 thread (as ``vecontact run``). Printed per row: steps (rejected), Newton
-iterations, solve CPU and wall time, output CPU time, peak RSS, contact
-radius at the end of the hold and pull-off / JKR. ``--tol-factor F``
+iterations, solve CPU and wall time, output CPU time, peak RSS (of the row,
+and at the end of the solve), contact radius at the end of the hold and
+pull-off / JKR. ``--tol-factor F``
 divides ``step_tol`` and ``max_drive_step`` by F (the step-convergence
 check). ``--max-cpu S`` ends a row after S s of CPU (reported as not
 finished): the high-mu rows do not finish today.
@@ -66,6 +67,7 @@ def run_row(mu: float, phase: str, tol_factor: float) -> dict:
     with threadpool_limits(limits=1, user_api="blas"):
         res = halfspace.solve(case)
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    solve_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out_cpu = time.process_time()
     with tempfile.TemporaryDirectory() as folder:
         write_outputs(res, folder)
@@ -78,7 +80,8 @@ def run_row(mu: float, phase: str, tol_factor: float) -> dict:
             "newton": d.get("n_newton"), "solve_cpu": cpu, "solve_wall": wall,
             "output_cpu": out_cpu, "a_hold": float(res.contact_radius[i_hold]),
             "pull_over_jkr": None if pull is None else pull / jkr,
-            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "solve_rss_mb": solve_rss}
 
 
 def main() -> None:
@@ -96,7 +99,7 @@ def main() -> None:
     print(f"tack protocol, phase {args.phase}, E_0/E_inf = {RATIO:g}, tau = {TAU:g} s, step "
           f"tolerances / {args.tol_factor:g}; CPU limit {args.max_cpu:g} s per row")
     print(f"{'mu':>6} {'steps':>7} {'rej':>5} {'newton':>8} {'solve cpu s':>11} "
-          f"{'wall s':>7} {'output s':>8} {'RSS MB':>7} {'a_hold um':>10} {'pull/JKR':>9}")
+          f"{'wall s':>7} {'output s':>8} {'RSS MB':>7} {'solve':>6} {'a_hold um':>10} {'pull/JKR':>9}")
     for mu in args.mu:
         limit = int(math.ceil(args.max_cpu))
 
@@ -115,7 +118,7 @@ def main() -> None:
         pull = "-" if r["pull_over_jkr"] is None else f"{r['pull_over_jkr']:.4f}"
         print(f"{mu:>6g} {r['steps']:>7} {r['rejected']:>5} {r['newton']:>8} "
               f"{r['solve_cpu']:>11.1f} {r['solve_wall']:>7.1f} {r['output_cpu']:>8.2f} "
-              f"{r['rss_mb']:>7.0f} {r['a_hold'] * 1e6:>10.6f} {pull:>9}", flush=True)
+              f"{r['rss_mb']:>7.0f} {r['solve_rss_mb']:>6.0f} {r['a_hold'] * 1e6:>10.6f} {pull:>9}", flush=True)
 
 
 if __name__ == "__main__":

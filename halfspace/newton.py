@@ -172,16 +172,26 @@ def solve_viscoelastic(case: Case, grid: FixedGrid | MovingGrid, started: float,
         return float(curve.at(t))
 
     stop = stop_rule(case, T)
+
+    def near_profiles(t_si: np.ndarray) -> np.ndarray:
+        """Which of the times (s) are profile instants; a path that crosses no profile
+        level (a short approach) saves no profiles."""
+        if not profiles.size:
+            return np.zeros(t_si.shape, dtype=bool)
+        return np.abs(t_si[:, None] - profiles[None, :]).min(axis=1) < snap
+
+    def profile_at(t: float) -> bool:  # model time
+        return bool(near_profiles(np.array([t * T]))[0])
+
     records, stats = stepper.run(h0_of_t, curve.rate, breaks, tk[1:-1] / T, hk[0] / z0,
-                          progress=progress, to_si_time=T, to_si_length=z0, stop=stop)
+                                 progress=progress, to_si_time=T, to_si_length=z0, stop=stop,
+                                 profile_at=profile_at)
     last = records[-1]
     if stop is not None and not stop(last.t, last.ev, last.jumped):
         raise retract_cap_reached(case, "halfspace", t=last.t * T, h0=last.ev.h0 * z0)
     t = np.array([r.t for r in records]) * T
     states = [r.ev for r in records]
-    # a path that crosses no profile level (a short approach) saves no profiles
-    profile_mask = (np.abs(t[:, None] - profiles[None, :]).min(axis=1) < snap if profiles.size
-                    else np.zeros(t.size, dtype=bool))
+    profile_mask = near_profiles(t)
     diagnostics = {
         "iterations": np.array([r.iterations for r in records]),
         "residual": np.array([r.residual for r in records]),

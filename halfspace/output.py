@@ -25,21 +25,23 @@ __all__ = ["KeptState", "grid_settings", "profile_times", "result_from_states"]
 class KeptState:
     """What a path keeps of an accepted state for its result (model units).
 
-    The deformation on the state's own nodes (for the profiles) and the
-    numbers of the trajectory: a fifth of an :class:`Evaluation` with its
-    grid. A long run on the edge grid, where nearly every state has a grid
-    of its own, would otherwise hold tens of kB per step (30k steps: over
-    1 GB). :func:`result_from_states` reads either.
+    The numbers of the trajectory (h0, force, centre gap and deformation,
+    contact radius in ell) and, for the states that may be saved as profiles
+    (``fields``), the deformation ``u`` on the state's own nodes ``r``. A
+    long run on the edge grid, where nearly every state has a grid of its
+    own, would otherwise hold tens of kB per step (30k steps: over 1 GB).
+    :func:`result_from_states` reads either this or an :class:`Evaluation`.
     """
 
-    __slots__ = ("contact_radius", "force", "gap_centre", "h0", "r", "u")
+    __slots__ = ("contact_radius", "force", "gap_centre", "h0", "r", "u", "u_centre")
 
-    def __init__(self, ev: Evaluation):
+    def __init__(self, ev: Evaluation, *, fields: bool):
         r = ev.model.r
-        self.u, self.r, self.h0, self.force = ev.u, r, ev.h0, ev.force
-        self.gap_centre = float(ev.gap_all[0])
-        # gap in z0, radii in ell: the contact radius in ell (as _radii's, in m / ell)
+        self.h0, self.force = ev.h0, ev.force
+        self.gap_centre, self.u_centre = float(ev.gap_all[0]), float(ev.u[0])
+        # gap in z0 and radii in ell: the contact radius in ell
         self.contact_radius = float(contact_radius(r, ev.gap[None, :], 1.0)[0])
+        self.u, self.r = (ev.u, r) if fields else (None, None)
 
 
 def profile_times(case: Case) -> np.ndarray:
@@ -70,7 +72,7 @@ def result_from_states(
     (:class:`KeptState`).
     """
     case, z0, ell = model.case, model.z0, model.ell
-    u0 = np.array([s.u[0] for s in states]) * z0
+    u0 = np.array([s.u_centre if isinstance(s, KeptState) else s.u[0] for s in states]) * z0
     h_center = np.array([s.gap_centre if isinstance(s, KeptState) else s.gap[0]
                          for s in states]) * z0
     h0 = np.array([s.h0 for s in states]) * z0
@@ -124,7 +126,11 @@ def _radii(states: list[Evaluation | KeptState], ell: float, z0: float) -> np.nd
 
 def _nodes(state: Evaluation | KeptState) -> np.ndarray:
     """The radii (ell) of the nodes a state's deformation is given on."""
-    return state.r if isinstance(state, KeptState) else state.model.r
+    if not isinstance(state, KeptState):
+        return state.model.r
+    if state.r is None:  # pragma: no cover - the stepper keeps the fields at every break
+        raise ValueError("a profile state was kept without its deformation")
+    return state.r
 
 
 def _on_one_grid(states: list[Evaluation | KeptState],

@@ -359,6 +359,7 @@ class ViscoelasticStepper:
         to_si_length: float = 1.0,
         on_step: Callable[[StepRecord], None] | None = None,
         stop: Callable[[float, Evaluation, bool], bool] | None = None,
+        profile_at: Callable[[float], bool] | None = None,
     ) -> tuple[list[StepRecord], StepStats]:
         """Step from the relaxed state at ``h0_start`` through all ``breaks``.
 
@@ -369,10 +370,14 @@ class ViscoelasticStepper:
         ``corners`` h0(t) has a kink, so the extrapolation restarts there.
         ``rate_of_t(t)`` is dh0/dt on the segment starting at t;
         ``on_step`` is called with each accepted step as it is taken.
-        Returns the accepted steps and the counters of this run.
+        Returns the accepted steps and the counters of this run: the newest
+        with its evaluation, the others as what the result keeps of them
+        (:class:`halfspace.output.KeptState`), with their deformation where
+        ``profile_at(t)`` is true (the result's profile instants; None: at
+        every step).
         """
         walk = _Walk(self, h0_of_t, rate_of_t, breaks, corners, self.relaxed(h0_start),
-                     (to_si_time, to_si_length))
+                     (to_si_time, to_si_length), profile_at)
         while not walk.done:
             trial = walk.propose()
             solved = walk.solve(trial)
@@ -399,8 +404,10 @@ class _Walk:
     predictor, the counters)."""
 
     def __init__(self, stepper: ViscoelasticStepper, h0_of_t, rate_of_t, breaks: np.ndarray,
-                 corners: np.ndarray, state: CreepState, si: tuple[float, float]) -> None:
+                 corners: np.ndarray, state: CreepState, si: tuple[float, float],
+                 profile_at: Callable[[float], bool] | None = None) -> None:
         self.stepper, self.h0_of_t, self.rate_of_t = stepper, h0_of_t, rate_of_t
+        self.profile_at = profile_at
         self.breaks, self.corners = breaks, corners
         self.si = si  # (time, length) units to SI, for error messages
         self.stats, self.cache = StepStats(), FactorCache()
@@ -612,7 +619,8 @@ class _Walk:
         # the records before the newest keep what the result needs (KeptState): the walk
         # reads only the newest, its predictor and edge follower keep their own
         previous = self.records[-1]
-        self.records[-1] = dataclasses.replace(previous, ev=KeptState(previous.ev))
+        fields = self.profile_at is None or self.profile_at(previous.t)
+        self.records[-1] = dataclasses.replace(previous, ev=KeptState(previous.ev, fields=fields))
         self.records.append(record)
         restart = solved.jumped or bool(np.any(np.abs(self.corners - t_new) <= 1e-12 * self.t_end))
         self.past = ([] if restart or solved.continued
