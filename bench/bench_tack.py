@@ -118,7 +118,8 @@ def main() -> None:
         pull = "-" if r["pull_over_jkr"] is None else f"{r['pull_over_jkr']:.4f}"
         print(f"{mu:>6g} {r['steps']:>7} {r['rejected']:>5} {r['newton']:>8} "
               f"{r['solve_cpu']:>11.1f} {r['solve_wall']:>7.1f} {r['output_cpu']:>8.2f} "
-              f"{r['rss_mb']:>7.0f} {r['solve_rss_mb']:>6.0f} {r['a_hold'] * 1e6:>10.6f} {pull:>9}", flush=True)
+              f"{r['rss_mb']:>7.0f} {r['solve_rss_mb']:>6.0f} {r['a_hold'] * 1e6:>10.6f} {pull:>9}",
+              flush=True)
 
 
 if __name__ == "__main__":
