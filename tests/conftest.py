@@ -11,7 +11,8 @@ import pytest
 
 _BLAS_LIMIT = pytest.StashKey()
 #: seconds each test file took (all phases, one worker), for the order of the files: written by
-#: ``python -m pytest --record-durations``; a file not listed counts as the median
+#: ``python -m pytest --record-durations`` (a run of some files updates theirs); a file not
+#: listed counts as the median
 DURATIONS = Path(__file__).with_name("durations.json")
 
 
@@ -77,8 +78,12 @@ def pytest_sessionstart(session):
 
 def pytest_sessionfinish(session, exitstatus):
     if _recorded_durations and exitstatus == 0:
-        text = json.dumps({k: round(v, 1) for k, v in sorted(_recorded_durations.items())},
-                          indent=1) + "\n"
+        # a run of some files updates theirs; the files that are gone drop out
+        known = json.loads(DURATIONS.read_text()) if DURATIONS.exists() else {}
+        here = Path(session.config.rootpath)
+        cost = {k: v for k, v in known.items() if (here / k).exists()}
+        cost.update({k: round(v, 1) for k, v in _recorded_durations.items()})
+        text = json.dumps(dict(sorted(cost.items())), indent=1) + "\n"
         partial = DURATIONS.with_suffix(".partial")
         partial.write_text(text)
         partial.replace(DURATIONS)
