@@ -173,12 +173,19 @@ def solve_viscoelastic(case: Case, grid: FixedGrid | MovingGrid, started: float,
 
     stop = stop_rule(case, T)
 
+    levels = np.sort(profiles)
+
     def near_profiles(t_si: np.ndarray) -> np.ndarray:
         """Which of the times (s) are profile instants; a path that crosses no profile
         level (a short approach) saves no profiles."""
-        if not profiles.size:
+        if not levels.size:
             return np.zeros(t_si.shape, dtype=bool)
-        return np.abs(t_si[:, None] - profiles[None, :]).min(axis=1) < snap
+        # the nearest instant on either side (a states x instants table of distances was
+        # 270 MB for the 31k steps and 1087 profiles of the tack protocol)
+        k = np.searchsorted(levels, t_si)
+        before = levels[np.maximum(k - 1, 0)]
+        after = levels[np.minimum(k, levels.size - 1)]
+        return np.minimum(np.abs(t_si - before), np.abs(t_si - after)) < snap
 
     def profile_at(t: float) -> bool:  # model time
         return bool(near_profiles(np.array([t * T]))[0])
