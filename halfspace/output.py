@@ -23,10 +23,10 @@ __all__ = ["KeptState", "grid_settings", "profile_times", "result_from_states"]
 
 
 class KeptState:
-    """What a path keeps of an accepted state for its result (model units).
+    """What a path keeps of an accepted state for its result.
 
-    The numbers of the trajectory (h0, force, centre gap and deformation,
-    contact radius in ell) and, for the states that may be saved as profiles
+    The numbers of the trajectory (h0, force, centre gap and deformation in
+    model units, the contact radius in m) and, for the states that may be saved as profiles
     (``fields``), the deformation ``u`` on the state's own nodes ``r``. A
     long run on the edge grid, where nearly every state has a grid of its
     own, would otherwise hold tens of kB per step (30k steps: over 1 GB).
@@ -39,8 +39,7 @@ class KeptState:
         r = ev.model.r
         self.h0, self.force = ev.h0, ev.force
         self.gap_centre, self.u_centre = float(ev.gap_all[0]), float(ev.u[0])
-        # gap in z0 and radii in ell: the contact radius in ell
-        self.contact_radius = float(contact_radius(r, ev.gap[None, :], 1.0)[0])
+        self.contact_radius = float(_contact_radii(ev.model, ev.gap[None, :])[0])
         self.u, self.r = (ev.u, r) if fields else (None, None)
 
 
@@ -77,7 +76,7 @@ def result_from_states(
                          for s in states]) * z0
     h0 = np.array([s.h0 for s in states]) * z0
     force = np.array([s.force for s in states]) * model.force_unit
-    a = _radii(states, ell, z0)
+    a = _radii(states)
     profiles = None
     if profile_mask is not None and profile_mask.any():
         idx = np.flatnonzero(profile_mask)
@@ -96,7 +95,7 @@ def result_from_states(
             "force": np.array([s.force for s in unstable]) * model.force_unit,
             "u0": np.array([s.u[0] for s in unstable]) * z0,
             "h_center": np.array([s.gap[0] for s in unstable]) * z0,
-            "contact_radius": _radii(unstable, ell, z0),
+            "contact_radius": _radii(unstable),
         }
     return Result(
         case=case, solver="halfspace", method=method, t=t, h0=h0, force=force, u0=u0,
@@ -106,7 +105,7 @@ def result_from_states(
     )
 
 
-def _radii(states: list[Evaluation | KeptState], ell: float, z0: float) -> np.ndarray:
+def _radii(states: list[Evaluation | KeptState]) -> np.ndarray:
     """Contact radius (m) of each state on its own grid."""
     out = np.empty(len(states))
     # one pass to group the evaluations by grid: on the edge grid nearly every
@@ -114,21 +113,24 @@ def _radii(states: list[Evaluation | KeptState], ell: float, z0: float) -> np.nd
     groups: dict[int, list[int]] = {}
     for i, s in enumerate(states):
         if isinstance(s, KeptState):
-            out[i] = s.contact_radius * ell
+            out[i] = s.contact_radius
         else:
             groups.setdefault(id(s.model), []).append(i)
     for sel in groups.values():
-        model = states[sel[0]].model
-        gaps = np.array([states[i].gap for i in sel]) * z0
-        out[sel] = contact_radius(model.r * ell, gaps, z0)
+        out[sel] = _contact_radii(states[sel[0]].model, np.array([states[i].gap for i in sel]))
     return out
+
+
+def _contact_radii(model: Model, gaps: np.ndarray) -> np.ndarray:
+    """Contact radius (m) of each row of nodal ``gaps`` (z0) on the nodes of ``model``."""
+    return contact_radius(model.r * model.ell, gaps * model.z0, model.z0)
 
 
 def _nodes(state: Evaluation | KeptState) -> np.ndarray:
     """The radii (ell) of the nodes a state's deformation is given on."""
     if not isinstance(state, KeptState):
         return state.model.r
-    if state.r is None:  # pragma: no cover - the stepper keeps the fields at every break
+    if state.r is None:  # pragma: no cover - the stepper keeps them at the profile instants
         raise ValueError("a profile state was kept without its deformation")
     return state.r
 
