@@ -54,11 +54,8 @@ def pytest_collection_modifyitems(config, items):
     cost = json.loads(DURATIONS.read_text())
     known = sorted(cost.values())
     default = known[len(known) // 2] if known else 0.0
-    first = {}
-    for i, item in enumerate(items):
-        first.setdefault(_file_of(item.nodeid), i)
-    items.sort(key=lambda item: (-cost.get(_file_of(item.nodeid), default),
-                                 first[_file_of(item.nodeid)]))
+    # a stable sort: each file's tests stay together and in order, equal files in theirs
+    items.sort(key=lambda item: -cost.get(_file_of(item.nodeid), default))
 
 
 #: seconds per test file, summed on the controller from every worker's reports (None: not asked)
